@@ -1,0 +1,16 @@
+//! `track`: online multi-camera 3D multi-person tracking and 3D pose estimation.
+//!
+//! The tracker is a single-hypothesis, per-camera-assignment approximation of
+//! the multi-sensor GLMB filter.
+pub mod camera;
+pub mod error;
+pub mod eval;
+pub mod frame;
+pub mod io;
+pub mod lap;
+pub mod sim;
+pub mod skeleton;
+
+pub use camera::Camera;
+pub use error::{Error, Result};
+pub use frame::{Detection, Frame, TrackEstimate};
