@@ -1,0 +1,459 @@
+//! The parameter tree: one TOML file per sequence, with documented defaults,
+//! validated once at start-up.
+//!
+//! Unknown keys are errors (a typo must not silently fall back to a default).
+//! Relative paths resolve against the folder of the config file.
+
+use crate::error::{Error, Result};
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// A whole run: inputs, outputs and tracker parameters.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    /// Calibration.
+    pub cameras: CamerasConfig,
+    /// Detection sources.
+    pub detections: DetectionsConfig,
+    /// Output files.
+    #[serde(default)]
+    pub output: OutputConfig,
+    /// Area of interest on the floor; detections whose floor point falls
+    /// outside are ignored (and counted). None: everywhere.
+    #[serde(default)]
+    pub area: Option<Area>,
+    /// Cameras switched off for frame ranges (reconfiguration experiments).
+    #[serde(default)]
+    pub camera_off: Vec<CameraOff>,
+    /// Tracker parameters.
+    #[serde(default)]
+    pub tracker: TrackerParams,
+    /// Folder of the config file; relative paths were resolved against it.
+    #[serde(skip)]
+    pub base: PathBuf,
+    /// Path of the config file itself (for error messages).
+    #[serde(skip)]
+    pub source: PathBuf,
+}
+
+/// `[cameras]`: the calibration file.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CamerasConfig {
+    /// JSON with a `cameras` array (`P`, or `K`, `R`, `t`).
+    pub file: PathBuf,
+}
+
+/// `[detections]`: where detections come from and what is kept.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DetectionsConfig {
+    /// `motchallenge` (one file per camera), `openpose` (one folder per
+    /// camera) or `jsonl` (one file for all cameras).
+    pub format: String,
+    /// Files or folders, one per camera in calibration order (`jsonl`: one).
+    pub paths: Vec<PathBuf>,
+    /// Detections scoring below this are dropped. Default 0.5: FairMOT's
+    /// low-score boxes on CMC are mostly duplicates and background.
+    #[serde(default = "default_min_score")]
+    pub min_score: f64,
+    /// Keypoint convention: `body25`, `coco17`, `none`, or a joint count
+    /// (any other convention). Default: `none` (boxes only).
+    #[serde(default)]
+    pub keypoints: KeypointSpec,
+    /// OpenPose: people with fewer found keypoints are dropped. Default 5.
+    #[serde(default = "default_min_keypoints")]
+    pub min_keypoints: usize,
+}
+
+/// The keypoint convention of the input.
+#[derive(Debug, Clone, PartialEq, Deserialize, Default)]
+#[serde(untagged)]
+pub enum KeypointSpec {
+    /// A named convention (`body25`, `coco17`) or `none`.
+    Named(String),
+    /// Any other convention, by joint count.
+    Count(usize),
+    /// No keypoints.
+    #[default]
+    #[serde(skip)]
+    None,
+}
+
+/// `[output]`: files written at the end of a batch run (atomically).
+#[derive(Debug, Clone, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct OutputConfig {
+    /// Tracks CSV `frame,id,x,y,z,half_x,half_y,half_z`.
+    pub tracks: Option<PathBuf>,
+    /// Poses CSV `frame,id,joint,x,y,z,observed`.
+    pub poses: Option<PathBuf>,
+}
+
+/// `[area]`: a rectangle (`x`, `y`) or a polygon (`polygon`) on the floor.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Area {
+    /// `[x_min, x_max]` in metres.
+    pub x: Option<[f64; 2]>,
+    /// `[y_min, y_max]` in metres.
+    pub y: Option<[f64; 2]>,
+    /// Polygon vertices `[[x, y], ...]` in order.
+    pub polygon: Option<Vec<[f64; 2]>>,
+}
+
+impl Area {
+    /// Whether a floor point lies inside the area.
+    pub fn contains(&self, x: f64, y: f64) -> bool {
+        if let Some(poly) = &self.polygon {
+            return point_in_polygon(poly, x, y);
+        }
+        let inside = |r: &Option<[f64; 2]>, v: f64| r.is_none_or(|[lo, hi]| v >= lo && v <= hi);
+        inside(&self.x, x) && inside(&self.y, y)
+    }
+}
+
+/// Even-odd rule.
+fn point_in_polygon(poly: &[[f64; 2]], x: f64, y: f64) -> bool {
+    let mut inside = false;
+    let mut j = poly.len().wrapping_sub(1);
+    for i in 0..poly.len() {
+        let ([xi, yi], [xj, yj]) = (poly[i], poly[j]);
+        if (yi > y) != (yj > y) && x < (xj - xi) * (y - yi) / (yj - yi) + xi {
+            inside = !inside;
+        }
+        j = i;
+    }
+    inside
+}
+
+/// `[[camera_off]]`: camera `camera` gives nothing from `from` to `to`
+/// (inclusive frame numbers).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraOff {
+    /// Camera name as in the calibration.
+    pub camera: String,
+    /// First frame off.
+    pub from: i64,
+    /// Last frame off.
+    pub to: i64,
+}
+
+/// `[tracker]`: every parameter of the method. Units are SI (metres,
+/// seconds); `fps` converts frames to seconds.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrackerParams {
+    /// Frame rate of the input (frames per second). Default 25.
+    pub fps: f64,
+    /// Acceleration std of the centre in x and y (m/s^2). Default 2.4
+    /// (0.15 m/frame^2 at 4 fps: people turn and stop within a second).
+    pub accel_xy: f64,
+    /// Acceleration std of the centre in z (m/s^2). Default 0.5.
+    pub accel_z: f64,
+    /// Random-walk std of the log half-axes (1/sqrt(s)). Default 0.3, so a
+    /// fall (half-height 0.85 -> 0.4 m in a second) stays within reach.
+    pub shape_noise: f64,
+    /// Acceleration std of keypoints (m/s^2). Default 20: limbs swing fast.
+    pub accel_keypoint: f64,
+    /// Std of box left/top, as a fraction of the box height. Default 0.04.
+    pub box_pos_std: f64,
+    /// Std of box ln width and ln height. Default 0.08.
+    pub box_size_std: f64,
+    /// Std of a 2D keypoint in pixels. Default 8.
+    pub keypoint_std: f64,
+    /// Keypoints scoring below this are not used. Default 0.3.
+    pub keypoint_min_score: f64,
+    /// Ground-plane gate tau_G (m): track centre vs. back-projected box
+    /// bottom centre. Default 1.0.
+    pub tau_g: f64,
+    /// Cost gate tau_C on -ln N(b; z_hat, S). Default 12.
+    pub tau_c: f64,
+    /// Mean-shift bandwidth of birth (m). Default 0.4.
+    pub birth_bandwidth: f64,
+    /// Distinct cameras that must see a new person before a track is born.
+    /// Default 2: one camera alone cannot place a person in depth reliably,
+    /// and single-view false positives are common.
+    pub birth_min_cameras: usize,
+    /// Detections need at least this score to start a track. Default 0.5.
+    pub birth_min_score: f64,
+    /// No birth within this ground distance of an existing track (m). Default 0.5.
+    pub birth_exclusion: f64,
+    /// Standard person: ellipsoid half-axes at birth (m). Default [0.3, 0.3, 0.85].
+    pub birth_half: [f64; 3],
+    /// Birth position std in x, y and z (m). Default [0.3, 0.3, 0.1].
+    pub birth_pos_std: [f64; 3],
+    /// Birth velocity std (m/s). Default 1.0.
+    pub birth_vel_std: f64,
+    /// Birth std of the log half-axes. Default 0.2.
+    pub birth_shape_std: f64,
+    /// Tentative tracks missed for more frames than this are deleted. Default 12.
+    pub max_misses: usize,
+    /// Duplicate removal: 3D IoU above this removes the younger track. Default 0.7.
+    pub duplicate_iou: f64,
+    /// Unscented transform alpha. Default 1.
+    pub ut_alpha: f64,
+    /// Unscented transform beta. Default 2.
+    pub ut_beta: f64,
+    /// Unscented transform kappa. Default 2.
+    pub ut_kappa: f64,
+}
+
+impl Default for TrackerParams {
+    fn default() -> Self {
+        TrackerParams {
+            fps: 25.0,
+            accel_xy: 2.4,
+            accel_z: 0.5,
+            shape_noise: 0.3,
+            accel_keypoint: 20.0,
+            box_pos_std: 0.04,
+            box_size_std: 0.08,
+            keypoint_std: 8.0,
+            keypoint_min_score: 0.3,
+            tau_g: 1.0,
+            tau_c: 12.0,
+            birth_bandwidth: 0.4,
+            birth_min_cameras: 2,
+            birth_min_score: 0.5,
+            birth_exclusion: 0.5,
+            birth_half: [0.3, 0.3, 0.85],
+            birth_pos_std: [0.3, 0.3, 0.1],
+            birth_vel_std: 1.0,
+            birth_shape_std: 0.2,
+            max_misses: 12,
+            duplicate_iou: 0.7,
+            ut_alpha: 1.0,
+            ut_beta: 2.0,
+            ut_kappa: 2.0,
+        }
+    }
+}
+
+fn default_min_score() -> f64 {
+    0.5
+}
+fn default_min_keypoints() -> usize {
+    5
+}
+
+impl Config {
+    /// Reads, parses and validates a config file; relative paths are
+    /// resolved against its folder.
+    pub fn load(path: &Path) -> Result<Config> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        Config::from_toml(&text, path)
+    }
+
+    /// Parses and validates config text that came from `path`.
+    pub fn from_toml(text: &str, path: &Path) -> Result<Config> {
+        let mut cfg: Config = toml::from_str(text).map_err(|e| toml_error(path, text, e))?;
+        cfg.source = path.to_path_buf();
+        cfg.base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        cfg.resolve_paths();
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    fn resolve_paths(&mut self) {
+        let base = self.base.clone();
+        let resolve = |p: &mut PathBuf| {
+            if p.is_relative() {
+                *p = base.join(&*p);
+            }
+        };
+        resolve(&mut self.cameras.file);
+        self.detections.paths.iter_mut().for_each(resolve);
+        if let Some(p) = self.output.tracks.as_mut() {
+            resolve(p);
+        }
+        if let Some(p) = self.output.poses.as_mut() {
+            resolve(p);
+        }
+    }
+
+    /// Checks every value once, naming the key that is wrong.
+    pub fn validate(&self) -> Result<()> {
+        let err = |key: &str, msg: &str| Err(Error::config(&self.source, key, msg));
+        if !["motchallenge", "openpose", "jsonl"].contains(&self.detections.format.as_str()) {
+            return err(
+                "detections.format",
+                "must be one of \"motchallenge\", \"openpose\", \"jsonl\"",
+            );
+        }
+        if self.detections.paths.is_empty() {
+            return err("detections.paths", "lists no file");
+        }
+        if !(0.0..=1.0).contains(&self.detections.min_score) {
+            return err("detections.min_score", "must be in [0, 1]");
+        }
+        if let KeypointSpec::Named(n) = &self.detections.keypoints {
+            if !["body25", "coco17", "none"].contains(&n.as_str()) {
+                return err(
+                    "detections.keypoints",
+                    "must be \"body25\", \"coco17\", \"none\" or a joint count",
+                );
+            }
+        }
+        if let Some(area) = &self.area {
+            validate_area(area).or_else(|m| err("area", &m))?;
+        }
+        for (i, off) in self.camera_off.iter().enumerate() {
+            if off.to < off.from {
+                return err(&format!("camera_off[{i}].to"), "is before `from`");
+            }
+        }
+        self.tracker
+            .validate()
+            .or_else(|(k, m)| err(&format!("tracker.{k}"), &m))
+    }
+}
+
+fn validate_area(area: &Area) -> std::result::Result<(), String> {
+    let ordered =
+        |r: &Option<[f64; 2]>| r.is_none_or(|[a, b]| a.is_finite() && b.is_finite() && a < b);
+    if !ordered(&area.x) || !ordered(&area.y) {
+        return Err("x and y must be [min, max] with min < max".into());
+    }
+    match &area.polygon {
+        Some(_) if area.x.is_some() || area.y.is_some() => {
+            Err("give either x/y or polygon, not both".into())
+        }
+        Some(p) if p.len() < 3 => Err("polygon needs at least 3 vertices".into()),
+        Some(p) if p.iter().flatten().any(|v| !v.is_finite()) => {
+            Err("polygon has a non-finite vertex".into())
+        }
+        _ => Ok(()),
+    }
+}
+
+impl TrackerParams {
+    /// Range checks; on failure, the key (without `tracker.`) and the reason.
+    pub fn validate(&self) -> std::result::Result<(), (String, String)> {
+        let positive = [
+            ("fps", self.fps),
+            ("box_pos_std", self.box_pos_std),
+            ("box_size_std", self.box_size_std),
+            ("keypoint_std", self.keypoint_std),
+            ("tau_g", self.tau_g),
+            ("birth_bandwidth", self.birth_bandwidth),
+            ("birth_vel_std", self.birth_vel_std),
+            ("birth_shape_std", self.birth_shape_std),
+            ("ut_alpha", self.ut_alpha),
+        ];
+        for (k, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err((k.into(), format!("must be a positive number, got {v}")));
+            }
+        }
+        let non_negative = [
+            ("accel_xy", self.accel_xy),
+            ("accel_z", self.accel_z),
+            ("shape_noise", self.shape_noise),
+            ("accel_keypoint", self.accel_keypoint),
+            ("birth_exclusion", self.birth_exclusion),
+            ("ut_beta", self.ut_beta),
+            ("ut_kappa", self.ut_kappa),
+        ];
+        for (k, v) in non_negative {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err((k.into(), format!("must be >= 0, got {v}")));
+            }
+        }
+        if !self.tau_c.is_finite() {
+            return Err(("tau_c".into(), "must be finite".into()));
+        }
+        let unit = [
+            ("keypoint_min_score", self.keypoint_min_score),
+            ("birth_min_score", self.birth_min_score),
+            ("duplicate_iou", self.duplicate_iou),
+        ];
+        for (k, v) in unit {
+            if !(0.0..=1.0).contains(&v) {
+                return Err((k.into(), format!("must be in [0, 1], got {v}")));
+            }
+        }
+        if self.birth_min_cameras == 0 {
+            return Err(("birth_min_cameras".into(), "must be at least 1".into()));
+        }
+        let arrays = [
+            ("birth_half", self.birth_half),
+            ("birth_pos_std", self.birth_pos_std),
+        ];
+        for (k, a) in arrays {
+            if a.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
+                return Err((k.into(), "every entry must be a positive number".into()));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Turns a TOML parse error into one naming file, line and the key.
+fn toml_error(path: &Path, text: &str, e: toml::de::Error) -> Error {
+    let line = e
+        .span()
+        .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1);
+    Error::input(path, line, e.message().to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MINIMAL: &str = r#"
+[cameras]
+file = "cams.json"
+[detections]
+format = "motchallenge"
+paths = ["a.txt", "/abs/b.txt"]
+"#;
+
+    #[test]
+    fn minimal_config_gets_defaults_and_resolved_paths() {
+        let cfg = Config::from_toml(MINIMAL, Path::new("/x/configs/c.toml")).unwrap();
+        assert_eq!(cfg.cameras.file, PathBuf::from("/x/configs/cams.json"));
+        assert_eq!(cfg.detections.paths[1], PathBuf::from("/abs/b.txt"));
+        assert_eq!(cfg.tracker, TrackerParams::default());
+        assert_eq!(cfg.detections.min_score, 0.5);
+    }
+
+    #[test]
+    fn unknown_key_is_an_error_with_its_line() {
+        let text = format!("{MINIMAL}[tracker]\ntau_cc = 3\n");
+        let e = Config::from_toml(&text, Path::new("c.toml")).unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.contains("tau_cc"), "{msg}");
+        assert!(msg.starts_with("c.toml:8:"), "{msg}");
+        assert_eq!(e.exit_code(), 2);
+    }
+
+    #[test]
+    fn out_of_range_value_names_the_key() {
+        let text = format!("{MINIMAL}[tracker]\ntau_g = -1\n");
+        let msg = Config::from_toml(&text, Path::new("c.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(msg.contains("tracker.tau_g"), "{msg}");
+    }
+
+    #[test]
+    fn area_rectangle_and_polygon() {
+        let rect = Area {
+            x: Some([2.0, 6.0]),
+            y: None,
+            polygon: None,
+        };
+        assert!(rect.contains(3.0, 100.0));
+        assert!(!rect.contains(1.5, 1.0));
+        let tri = Area {
+            x: None,
+            y: None,
+            polygon: Some(vec![[0.0, 0.0], [4.0, 0.0], [0.0, 4.0]]),
+        };
+        assert!(tri.contains(1.0, 1.0));
+        assert!(!tri.contains(3.0, 3.0));
+    }
+}

@@ -1,0 +1,133 @@
+//! Linear prediction: constant velocity for the centre and every keypoint,
+//! random walk for the log half-axes.
+//!
+//! Process noise is the discrete white-noise acceleration model per axis,
+//! `Q = s^2 [[dt^4/4, dt^3/2], [dt^3/2, dt^2]]`, with `s` the acceleration
+//! standard deviation in m/s^2; the shape gets `var = s_shape^2 dt`.
+
+use crate::state::{Gaussian, KinMatrix, KpMatrix, CENTRE, KIN_DIM, KP_DIM, SHAPE, VELOCITY};
+
+/// Process-noise parameters of the motion model (SI units).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MotionNoise {
+    /// Acceleration std of the centre in x and y (m/s^2).
+    pub accel_xy: f64,
+    /// Acceleration std of the centre in z (m/s^2).
+    pub accel_z: f64,
+    /// Random-walk std of the log half-axes (per sqrt(second)).
+    pub shape: f64,
+    /// Acceleration std of each keypoint, all axes (m/s^2).
+    pub accel_keypoint: f64,
+}
+
+/// Precomputed transition and noise for one time step `dt`.
+#[derive(Debug, Clone)]
+pub struct MotionModel {
+    f_kin: KinMatrix,
+    q_kin: KinMatrix,
+    f_kp: KpMatrix,
+    q_kp: KpMatrix,
+}
+
+impl MotionModel {
+    /// Builds the model for a step of `dt` seconds.
+    pub fn new(noise: &MotionNoise, dt: f64) -> MotionModel {
+        let mut f_kin = KinMatrix::identity();
+        let mut q_kin = KinMatrix::zeros();
+        let axis_accel = [noise.accel_xy, noise.accel_xy, noise.accel_z];
+        for (axis, &s) in axis_accel.iter().enumerate() {
+            let (p, v) = (CENTRE + axis, VELOCITY + axis);
+            f_kin[(p, v)] = dt;
+            add_white_accel(&mut q_kin, p, v, s, dt);
+            q_kin[(SHAPE + axis, SHAPE + axis)] = noise.shape * noise.shape * dt;
+        }
+        let mut f_kp = KpMatrix::identity();
+        let mut q_kp = KpMatrix::zeros();
+        for axis in 0..3 {
+            f_kp[(axis, axis + 3)] = dt;
+            add_white_accel(&mut q_kp, axis, axis + 3, noise.accel_keypoint, dt);
+        }
+        MotionModel {
+            f_kin,
+            q_kin,
+            f_kp,
+            q_kp,
+        }
+    }
+
+    /// Predicts the kinematic block one step ahead in place.
+    pub fn predict_kin(&self, g: &mut Gaussian<KIN_DIM>) {
+        g.mean = self.f_kin * g.mean;
+        g.cov = self.f_kin * g.cov * self.f_kin.transpose() + self.q_kin;
+    }
+
+    /// Predicts one keypoint block one step ahead in place.
+    pub fn predict_keypoint(&self, g: &mut Gaussian<KP_DIM>) {
+        g.mean = self.f_kp * g.mean;
+        g.cov = self.f_kp * g.cov * self.f_kp.transpose() + self.q_kp;
+    }
+}
+
+/// Adds the white-acceleration noise of one axis (position index `p`,
+/// velocity index `v`) to `q`.
+fn add_white_accel<const N: usize>(
+    q: &mut nalgebra::SMatrix<f64, N, N>,
+    p: usize,
+    v: usize,
+    s: f64,
+    dt: f64,
+) {
+    let s2 = s * s;
+    q[(p, p)] += s2 * dt.powi(4) / 4.0;
+    q[(p, v)] += s2 * dt.powi(3) / 2.0;
+    q[(v, p)] += s2 * dt.powi(3) / 2.0;
+    q[(v, v)] += s2 * dt * dt;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::state::{KinVector, KpVector};
+
+    fn noise() -> MotionNoise {
+        MotionNoise {
+            accel_xy: 1.0,
+            accel_z: 0.1,
+            shape: 0.2,
+            accel_keypoint: 3.0,
+        }
+    }
+
+    #[test]
+    fn centre_moves_with_velocity_and_shape_stays() {
+        let m = MotionModel::new(&noise(), 0.5);
+        let mut mean = KinVector::zeros();
+        mean[VELOCITY] = 2.0;
+        mean[SHAPE + 2] = 0.3;
+        let mut g = Gaussian {
+            mean,
+            cov: KinMatrix::identity() * 0.01,
+        };
+        m.predict_kin(&mut g);
+        assert!((g.mean[CENTRE] - 1.0).abs() < 1e-12);
+        assert!((g.mean[SHAPE + 2] - 0.3).abs() < 1e-12);
+        // Uncertainty grows, and stays symmetric.
+        assert!(g.cov[(CENTRE, CENTRE)] > 0.01);
+        assert!((g.cov - g.cov.transpose()).abs().max() < 1e-15);
+    }
+
+    #[test]
+    fn noise_matches_white_acceleration_formula() {
+        let dt = 0.25;
+        let m = MotionModel::new(&noise(), dt);
+        let mut g = Gaussian {
+            mean: KpVector::zeros(),
+            cov: KpMatrix::zeros(),
+        };
+        m.predict_keypoint(&mut g);
+        let s2 = 9.0;
+        assert!((g.cov[(0, 0)] - s2 * dt.powi(4) / 4.0).abs() < 1e-12);
+        assert!((g.cov[(0, 3)] - s2 * dt.powi(3) / 2.0).abs() < 1e-12);
+        assert!((g.cov[(3, 3)] - s2 * dt * dt).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,277 @@
+//! The tracker: a pool of tracks and the per-frame step that runs the
+//! pipeline stages in order.
+
+use crate::associate::{associate, box_innovation, candidates, AssocParams, Candidate};
+use crate::birth::{distinct_cameras, mean_shift, one_per_camera, BirthPoint, BirthPrior};
+use crate::camera::Camera;
+use crate::config::{Area, TrackerParams};
+use crate::frame::{Frame, TrackEstimate};
+use crate::lifecycle::{delete_lost, remove_duplicates};
+use crate::motion::{MotionModel, MotionNoise};
+use crate::state::{Track, KIN_DIM, KP_DIM};
+use crate::ukf::{UtParams, Weights};
+use crate::update::{update_box, update_keypoints, KeypointParams};
+use nalgebra::Vector2;
+
+/// Counters of everything the run did not treat as an error.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct Stats {
+    /// Frames processed.
+    pub frames: usize,
+    /// Tracks born.
+    pub tracks_started: usize,
+    /// Detections below the score threshold.
+    pub low_score: usize,
+    /// Detections whose floor point is outside the area (or above the horizon).
+    pub outside_area: usize,
+    /// Detections that updated a track.
+    pub associated: usize,
+    /// Frames in which every camera was off.
+    pub frames_all_cameras_off: usize,
+    /// Keypoint measurements rejected by the innovation gate.
+    pub keypoints_gated: usize,
+}
+
+/// An online multi-camera tracker.
+pub struct Tracker {
+    params: TrackerParams,
+    min_score: f64,
+    cameras: Vec<Camera>,
+    area: Option<Area>,
+    motion: MotionModel,
+    kin_weights: Weights,
+    kp_weights: Weights,
+    assoc: AssocParams,
+    keypoint: KeypointParams,
+    prior: BirthPrior,
+    tracks: Vec<Track>,
+    next_id: u64,
+    stats: Stats,
+}
+
+impl Tracker {
+    /// A tracker over `cameras`; detections below `min_score` are ignored.
+    pub fn new(
+        params: &TrackerParams,
+        min_score: f64,
+        cameras: Vec<Camera>,
+        area: Option<Area>,
+    ) -> Tracker {
+        let noise = MotionNoise {
+            accel_xy: params.accel_xy,
+            accel_z: params.accel_z,
+            shape: params.shape_noise,
+            accel_keypoint: params.accel_keypoint,
+        };
+        let ut = UtParams {
+            alpha: params.ut_alpha,
+            beta: params.ut_beta,
+            kappa: params.ut_kappa,
+        };
+        Tracker {
+            params: params.clone(),
+            min_score,
+            cameras,
+            area,
+            motion: MotionModel::new(&noise, 1.0 / params.fps),
+            kin_weights: Weights::new(KIN_DIM, &ut),
+            kp_weights: Weights::new(KP_DIM, &ut),
+            assoc: AssocParams {
+                tau_g: params.tau_g,
+                tau_c: params.tau_c,
+                box_pos_std: params.box_pos_std,
+                box_size_std: params.box_size_std,
+            },
+            keypoint: KeypointParams {
+                std: params.keypoint_std,
+                min_score: params.keypoint_min_score,
+                gate: 13.8,
+            },
+            prior: BirthPrior {
+                half: params.birth_half,
+                pos_std: params.birth_pos_std,
+                vel_std: params.birth_vel_std,
+                shape_std: params.birth_shape_std,
+            },
+            tracks: Vec::new(),
+            next_id: 1,
+            stats: Stats::default(),
+        }
+    }
+
+    /// The cameras, in calibration order.
+    pub fn cameras(&self) -> &[Camera] {
+        &self.cameras
+    }
+
+    /// Counters so far.
+    pub fn stats(&self) -> &Stats {
+        &self.stats
+    }
+
+    /// The current track pool (active and tentative).
+    pub fn tracks(&self) -> &[Track] {
+        &self.tracks
+    }
+
+    /// Processes one frame and returns the estimates of new and active
+    /// tracks, sorted by id. Call it for every frame, even an empty one.
+    pub fn step(&mut self, frame: &Frame) -> Vec<TrackEstimate> {
+        self.stats.frames += 1;
+        self.predict();
+        let views = self.candidates(frame);
+        let mut detected = vec![false; self.tracks.len()];
+        let mut births = Vec::new();
+        for (c, view) in views.iter().enumerate() {
+            if let Some(cands) = view {
+                self.correct(c, cands, &mut detected, &mut births);
+            }
+        }
+        let any_camera_on = views.iter().any(Option::is_some);
+        if !any_camera_on {
+            self.stats.frames_all_cameras_off += 1;
+        }
+        self.mark_missed(&detected, any_camera_on);
+        self.birth(frame.number, &views, &births);
+        delete_lost(&mut self.tracks, self.params.max_misses);
+        remove_duplicates(&mut self.tracks, self.params.duplicate_iou);
+        self.estimates()
+    }
+
+    fn predict(&mut self) {
+        for t in &mut self.tracks {
+            self.motion.predict_kin(&mut t.kin);
+            for kp in &mut t.keypoints {
+                self.motion.predict_keypoint(&mut kp.state);
+            }
+        }
+    }
+
+    /// Per camera, the usable detections (`None` for a camera that is off).
+    fn candidates<'a>(&mut self, frame: &'a Frame) -> Vec<Option<Vec<Candidate<'a>>>> {
+        let area = self.area.as_ref();
+        let inside = |x: f64, y: f64| area.is_none_or(|a| a.contains(x, y));
+        let mut out = Vec::with_capacity(self.cameras.len());
+        for (c, camera) in self.cameras.iter().enumerate() {
+            let Some(Some(dets)) = frame.views.get(c) else {
+                out.push(None);
+                continue;
+            };
+            let (cands, outside) = candidates(dets, camera, self.min_score, inside);
+            self.stats.low_score += dets.len() - cands.len() - outside;
+            self.stats.outside_area += outside;
+            out.push(Some(cands));
+        }
+        out
+    }
+
+    /// Associates camera `c`, updates the matched tracks, and records the
+    /// unmatched candidates as birth points.
+    fn correct(
+        &mut self,
+        c: usize,
+        cands: &[Candidate],
+        detected: &mut [bool],
+        births: &mut Vec<BirthPoint>,
+    ) {
+        let camera = &self.cameras[c];
+        let assoc = associate(&self.tracks, camera, cands, &self.kin_weights, &self.assoc);
+        for m in &assoc.matches {
+            let track = &mut self.tracks[m.track];
+            let cand = &cands[m.candidate];
+            update_box(track, &m.innovation, &cand.z);
+            self.stats.keypoints_gated +=
+                update_keypoints(track, camera, cand.det, &self.kp_weights, &self.keypoint);
+            detected[m.track] = true;
+        }
+        self.stats.associated += assoc.matches.len();
+        births.extend(assoc.unmatched.iter().filter_map(|&j| {
+            (cands[j].det.score >= self.params.birth_min_score).then(|| BirthPoint {
+                floor: cands[j].floor,
+                camera: c,
+                candidate: j,
+            })
+        }));
+    }
+
+    fn mark_missed(&mut self, detected: &[bool], any_camera_on: bool) {
+        for (t, &d) in self.tracks.iter_mut().zip(detected) {
+            if d {
+                t.misses = 0;
+                t.hits += 1;
+            } else if any_camera_on {
+                t.misses += 1;
+            }
+        }
+    }
+
+    /// Starts a track for every mean-shift group seen by enough cameras and
+    /// far enough from existing tracks, refined by the group's boxes.
+    fn birth(&mut self, frame: i64, views: &[Option<Vec<Candidate>>], points: &[BirthPoint]) {
+        let floors: Vec<Vector2<f64>> = points.iter().map(|p| p.floor).collect();
+        for group in mean_shift(&floors, self.params.birth_bandwidth) {
+            if distinct_cameras(points, &group) < self.params.birth_min_cameras {
+                continue;
+            }
+            let chosen = one_per_camera(points, &group);
+            let centre = chosen.iter().map(|p| p.floor).sum::<Vector2<f64>>() / chosen.len() as f64;
+            if self.near_existing(centre) {
+                continue;
+            }
+            let mut track = Track {
+                id: self.next_id,
+                kin: self.prior.kinematics(centre),
+                keypoints: Vec::new(),
+                born: frame,
+                misses: 0,
+                hits: 1,
+            };
+            for p in &chosen {
+                let camera = &self.cameras[p.camera];
+                let Some(cands) = &views[p.camera] else {
+                    continue;
+                };
+                let cand = &cands[p.candidate];
+                if let Some(inn) = box_innovation(&track, camera, &self.kin_weights, &self.assoc) {
+                    update_box(&mut track, &inn, &cand.z);
+                }
+            }
+            self.next_id += 1;
+            self.stats.tracks_started += 1;
+            self.tracks.push(track);
+        }
+    }
+
+    fn near_existing(&self, floor: Vector2<f64>) -> bool {
+        self.tracks.iter().any(|t| {
+            let c = t.kin.centre();
+            (Vector2::new(c.x, c.y) - floor).norm() < self.params.birth_exclusion
+        })
+    }
+
+    fn estimates(&self) -> Vec<TrackEstimate> {
+        let mut out: Vec<TrackEstimate> = self
+            .tracks
+            .iter()
+            .filter(|t| t.is_active())
+            .map(|t| {
+                let (c, h) = (t.kin.centre(), t.kin.half_axes());
+                TrackEstimate {
+                    id: t.id,
+                    centre: [c.x, c.y, c.z],
+                    half: [h.x, h.y, h.z],
+                    keypoints: t
+                        .keypoints
+                        .iter()
+                        .map(|k| {
+                            let p = k.position();
+                            ([p.x, p.y, p.z], k.observed)
+                        })
+                        .collect(),
+                }
+            })
+            .collect();
+        out.sort_by_key(|e| e.id);
+        out
+    }
+}

@@ -1,0 +1,267 @@
+//! Unscented transform and the UKF measurement update, for any fixed state
+//! dimension `N` and measurement dimension `M`.
+//!
+//! The innovation of a track in a camera (`z_hat`, `S`, `P_xz`) does not depend
+//! on the detection, so [`unscented_innovation`] computes it once; the same
+//! [`Innovation`] scores every candidate detection ([`Innovation::nll`]) and
+//! then updates the track ([`ukf_update`]).
+
+use crate::state::Gaussian;
+use nalgebra::{SMatrix, SVector};
+
+/// Scaling parameters of the unscented transform.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UtParams {
+    /// Spread of the sigma points around the mean.
+    pub alpha: f64,
+    /// Prior knowledge of the distribution (2 is optimal for Gaussians).
+    pub beta: f64,
+    /// Secondary scaling.
+    pub kappa: f64,
+}
+
+impl Default for UtParams {
+    /// The method's values: alpha = 1, beta = 2, kappa = 2.
+    fn default() -> Self {
+        UtParams {
+            alpha: 1.0,
+            beta: 2.0,
+            kappa: 2.0,
+        }
+    }
+}
+
+/// Sigma-point weights for one dimension `L` (2L+1 points).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Weights {
+    /// Scale of the covariance square root: `sqrt(L + lambda)`.
+    pub gamma: f64,
+    /// Mean weight of the central point.
+    pub wm0: f64,
+    /// Covariance weight of the central point.
+    pub wc0: f64,
+    /// Mean and covariance weight of each of the 2L other points.
+    pub wi: f64,
+}
+
+impl Weights {
+    /// Weights of the scaled unscented transform in dimension `l`.
+    pub fn new(l: usize, p: &UtParams) -> Weights {
+        let l = l as f64;
+        let lambda = p.alpha * p.alpha * (l + p.kappa) - l;
+        let wm0 = lambda / (l + lambda);
+        Weights {
+            gamma: (l + lambda).sqrt(),
+            wm0,
+            wc0: wm0 + 1.0 - p.alpha * p.alpha + p.beta,
+            wi: 0.5 / (l + lambda),
+        }
+    }
+}
+
+/// Predicted measurement of a Gaussian through a measurement function,
+/// with everything the score and the update need.
+#[derive(Debug, Clone)]
+pub struct Innovation<const N: usize, const M: usize> {
+    /// Predicted measurement mean.
+    pub z_hat: SVector<f64, M>,
+    /// Innovation covariance `P_zz + R`.
+    pub s: SMatrix<f64, M, M>,
+    /// Inverse of `S`.
+    pub s_inv: SMatrix<f64, M, M>,
+    /// `0.5 * ln det(2 pi S)`: the normalising part of the negative log-likelihood.
+    pub half_log_det: f64,
+    /// State-measurement cross covariance.
+    pub pxz: SMatrix<f64, N, M>,
+}
+
+impl<const N: usize, const M: usize> Innovation<N, M> {
+    /// Squared Mahalanobis distance of `z` from the prediction.
+    #[inline]
+    pub fn mahalanobis2(&self, z: &SVector<f64, M>) -> f64 {
+        let d = z - self.z_hat;
+        (d.transpose() * self.s_inv * d)[(0, 0)]
+    }
+
+    /// Negative log-likelihood `-ln N(z; z_hat, S)`.
+    #[inline]
+    pub fn nll(&self, z: &SVector<f64, M>) -> f64 {
+        0.5 * self.mahalanobis2(z) + self.half_log_det
+    }
+}
+
+/// Lower Cholesky factor of a covariance, after symmetrising it; when rounding
+/// has made it indefinite, retries with growing diagonal jitter.
+pub fn robust_cholesky<const N: usize>(cov: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
+    let sym = (cov + cov.transpose()) * 0.5;
+    if let Some(c) = sym.cholesky() {
+        return Some(c.l());
+    }
+    let scale = (0..N)
+        .map(|i| sym[(i, i)].abs())
+        .fold(0.0, f64::max)
+        .max(1e-12);
+    let mut jitter = scale * 1e-10;
+    for _ in 0..8 {
+        let j = sym + SMatrix::<f64, N, N>::identity() * jitter;
+        if let Some(c) = j.cholesky() {
+            return Some(c.l());
+        }
+        jitter *= 100.0;
+    }
+    None
+}
+
+/// Unscented transform of `g` through `h`, plus measurement noise `r`.
+///
+/// Returns `None` when the covariance has no square root or `h` is undefined
+/// at any sigma point (e.g. a point behind the camera): then the measurement
+/// cannot be predicted and the pair is not scored.
+pub fn unscented_innovation<const N: usize, const M: usize, F>(
+    g: &Gaussian<N>,
+    w: &Weights,
+    r: &SMatrix<f64, M, M>,
+    mut h: F,
+) -> Option<Innovation<N, M>>
+where
+    F: FnMut(&SVector<f64, N>) -> Option<SVector<f64, M>>,
+{
+    let l = robust_cholesky(&g.cov)? * w.gamma;
+    let z0 = h(&g.mean)?;
+    // Accumulate around z0 rather than around the unknown mean: the
+    // covariance is then corrected by the mean shift (a single pass).
+    let mut sum_dz = SVector::<f64, M>::zeros();
+    let mut pzz = SMatrix::<f64, M, M>::zeros();
+    let mut pxz = SMatrix::<f64, N, M>::zeros();
+    for j in 0..N {
+        let col = l.column(j);
+        for sign in [1.0, -1.0] {
+            let dx = col * sign;
+            let dz = h(&(g.mean + dx))? - z0;
+            sum_dz += dz;
+            pzz += dz * dz.transpose();
+            pxz += dx * dz.transpose();
+        }
+    }
+    // Mean and covariances with weights wm0 for the centre, wi for the rest.
+    let mean_dz = sum_dz * w.wi;
+    let z_hat = z0 + mean_dz;
+    // sum_i w_i (dz_i - m)(dz_i - m)^T + wc0 (0 - m)(0 - m)^T, expanded.
+    let wsum = 2.0 * N as f64 * w.wi;
+    let pzz = pzz * w.wi - (mean_dz * sum_dz.transpose() + sum_dz * mean_dz.transpose()) * w.wi
+        + mean_dz * mean_dz.transpose() * (wsum + w.wc0);
+    // Sum of dx over the symmetric pairs is zero, so P_xz needs no correction.
+    let pxz = pxz * w.wi;
+    let s = (pzz + pzz.transpose()) * 0.5 + r;
+    let chol = s.cholesky()?;
+    let half_log_det = chol.l().diagonal().iter().map(|d| d.ln()).sum::<f64>()
+        + 0.5 * M as f64 * (2.0 * std::f64::consts::PI).ln();
+    let s_inv = chol.inverse();
+    Some(Innovation {
+        z_hat,
+        s,
+        s_inv,
+        half_log_det,
+        pxz,
+    })
+}
+
+/// Kalman update of `g` with measurement `z` and its innovation:
+/// `K = P_xz S^-1`, `mu += K (z - z_hat)`, `P -= K S K^T`.
+pub fn ukf_update<const N: usize, const M: usize>(
+    g: &mut Gaussian<N>,
+    inn: &Innovation<N, M>,
+    z: &SVector<f64, M>,
+) {
+    let k = inn.pxz * inn.s_inv;
+    g.mean += k * (z - inn.z_hat);
+    let p = g.cov - k * inn.s * k.transpose();
+    g.cov = (p + p.transpose()) * 0.5;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Matrix2, Matrix2x3, Matrix3, Vector2, Vector3};
+
+    fn gaussian3() -> Gaussian<3> {
+        let a = Matrix3::new(1.0, 0.2, 0.0, 0.3, 0.8, 0.1, -0.2, 0.4, 0.5);
+        Gaussian {
+            mean: Vector3::new(0.5, -1.0, 2.0),
+            cov: a * a.transpose() + Matrix3::identity() * 0.1,
+        }
+    }
+
+    #[test]
+    fn weights_sum_to_one() {
+        for l in [1, 3, 6, 9] {
+            let w = Weights::new(l, &UtParams::default());
+            assert!((w.wm0 + 2.0 * l as f64 * w.wi - 1.0).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn linear_function_gives_exact_gaussian() {
+        let g = gaussian3();
+        let a = Matrix2x3::new(1.0, 2.0, -1.0, 0.5, 0.0, 3.0);
+        let b = Vector2::new(4.0, -2.0);
+        let r = Matrix2::new(0.3, 0.1, 0.1, 0.2);
+        let w = Weights::new(3, &UtParams::default());
+        let inn = unscented_innovation(&g, &w, &r, |x| Some(a * x + b)).unwrap();
+        assert!((inn.z_hat - (a * g.mean + b)).norm() < 1e-10);
+        assert!((inn.s - (a * g.cov * a.transpose() + r)).norm() < 1e-10);
+        assert!((inn.pxz - g.cov * a.transpose()).norm() < 1e-10);
+    }
+
+    #[test]
+    fn ukf_on_linear_model_equals_kalman_filter() {
+        let mut g = gaussian3();
+        let h = Matrix2x3::new(1.0, 0.0, 1.0, 0.0, 1.0, 0.0);
+        let r = Matrix2::identity() * 0.5;
+        let z = Vector2::new(3.0, 0.0);
+        // Textbook Kalman filter.
+        let s = h * g.cov * h.transpose() + r;
+        let k = g.cov * h.transpose() * s.try_inverse().unwrap();
+        let mean_kf = g.mean + k * (z - h * g.mean);
+        let cov_kf = (Matrix3::identity() - k * h) * g.cov;
+        let w = Weights::new(3, &UtParams::default());
+        let inn = unscented_innovation(&g, &w, &r, |x| Some(h * x)).unwrap();
+        ukf_update(&mut g, &inn, &z);
+        assert!((g.mean - mean_kf).norm() < 1e-10);
+        assert!((g.cov - cov_kf).norm() < 1e-10);
+    }
+
+    #[test]
+    fn nll_is_the_gaussian_density() {
+        let g = gaussian3();
+        let r = Matrix2::identity() * 0.0;
+        let a = Matrix2x3::new(1.0, 0.0, 0.0, 0.0, 1.0, 0.0);
+        let w = Weights::new(3, &UtParams::default());
+        let inn = unscented_innovation(&g, &w, &r, |x| Some(a * x)).unwrap();
+        let z = Vector2::new(0.7, -0.4);
+        let s = inn.s;
+        let d = z - inn.z_hat;
+        let density = (-0.5 * (d.transpose() * s.try_inverse().unwrap() * d)[(0, 0)]).exp()
+            / (2.0 * std::f64::consts::PI * s.determinant().sqrt());
+        assert!((inn.nll(&z) + density.ln()).abs() < 1e-10);
+    }
+
+    #[test]
+    fn undefined_measurement_gives_none() {
+        let g = gaussian3();
+        let w = Weights::new(3, &UtParams::default());
+        let r = Matrix2::identity();
+        let inn = unscented_innovation(&g, &w, &r, |x: &Vector3<f64>| {
+            (x.x < 1.0).then(|| Vector2::new(x.x, x.y))
+        });
+        assert!(inn.is_none());
+    }
+
+    #[test]
+    fn cholesky_recovers_from_slightly_indefinite_matrix() {
+        let mut m = Matrix3::new(1.0, 1.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 1.0);
+        m[(1, 1)] -= 1e-14;
+        let l = robust_cholesky(&m).unwrap();
+        assert!((l * l.transpose() - m).norm() < 1e-6);
+    }
+}
