@@ -185,13 +185,18 @@ impl Tracker {
             detected[m.track] = true;
         }
         self.stats.associated += assoc.matches.len();
-        births.extend(assoc.unmatched.iter().filter_map(|&j| {
-            (cands[j].det.score >= self.params.birth_min_score).then(|| BirthPoint {
-                floor: cands[j].floor,
-                camera: c,
-                candidate: j,
-            })
-        }));
+        let min = self.params.birth_min_score;
+        births.extend(
+            assoc
+                .unmatched
+                .iter()
+                .filter(|&&j| cands[j].det.score >= min)
+                .map(|&j| BirthPoint {
+                    floor: cands[j].floor,
+                    camera: c,
+                    candidate: j,
+                }),
+        );
     }
 
     fn mark_missed(&mut self, detected: &[bool], any_camera_on: bool) {
