@@ -24,3 +24,4 @@ pub mod state;
 pub mod tracker;
 pub mod ukf;
 pub mod update;
+pub mod pipeline;

@@ -1,1 +1,31 @@
-fn main() {}
+//! The `track` binary: parse the command line, run, print the error chain
+//! once, and pick the exit code (0 ok, 2 bad input or config, 1 internal).
+
+mod cli;
+
+use clap::Parser;
+use cli::{Cli, Command};
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match dispatch(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(e.exit_code() as u8)
+        }
+    }
+}
+
+fn dispatch(cli: Cli) -> track::Result<()> {
+    match cli.command {
+        Some(Command::Run(args)) => commands::run(&args),
+        None => commands::run(&cli.run),
+        Some(Command::Eval(args)) => commands::eval(&args),
+        Some(Command::EvalPose(args)) => commands::eval_pose(&args),
+        Some(Command::Convert(args)) => commands::convert(&args),
+    }
+}
+
+mod commands;

@@ -1,0 +1,213 @@
+//! The batch driver: config in, tracker over every frame, outputs written
+//! atomically, summary out. Timing covers the per-frame tracker step only.
+
+use crate::config::Config;
+use crate::error::{Error, Result};
+use crate::frame::Frame;
+use crate::io::{self, DetectionFormat, PoseCsvWriter, ReadOptions, TrackCsvWriter};
+use crate::tracker::{Stats, Tracker};
+use std::collections::BTreeSet;
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+/// Machine-readable summary of a run.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct RunSummary {
+    /// Frames processed.
+    pub frames: usize,
+    /// Tracks born.
+    pub tracks_started: usize,
+    /// Distinct track ids written to the output.
+    pub tracks_output: usize,
+    /// Output rows (track-frames).
+    pub rows_output: usize,
+    /// Seconds spent in the per-frame tracker step (no file I/O).
+    pub tracker_seconds: f64,
+    /// `frames / tracker_seconds`.
+    pub fps_tracker: f64,
+    /// Wall-clock seconds of the whole run.
+    pub total_seconds: f64,
+    /// Counters of non-fatal oddities.
+    pub stats: Stats,
+    /// Tracks output file, if written.
+    pub tracks_file: Option<PathBuf>,
+    /// Poses output file, if written.
+    pub poses_file: Option<PathBuf>,
+}
+
+/// Options of a batch run that are not part of the config.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// Show a progress line on stderr (only when it is a terminal).
+    pub progress: bool,
+}
+
+/// The format named by the config.
+pub fn detection_format(cfg: &Config) -> Result<DetectionFormat> {
+    cfg.detections
+        .format
+        .parse()
+        .map_err(|e: String| Error::config(&cfg.source, "detections.format", e))
+}
+
+/// Reader options derived from the config.
+pub fn read_options(cfg: &Config) -> ReadOptions {
+    ReadOptions {
+        min_keypoints: cfg.detections.min_keypoints,
+        keypoint_min_score: cfg.tracker.keypoint_min_score,
+        ..ReadOptions::default()
+    }
+}
+
+/// Camera-off schedule as (camera index, from, to); unknown names are errors.
+fn camera_off_schedule(cfg: &Config, cameras: &[crate::Camera]) -> Result<Vec<(usize, i64, i64)>> {
+    cfg.camera_off
+        .iter()
+        .enumerate()
+        .map(|(i, off)| {
+            let c = cameras.iter().position(|c| c.name == off.camera).ok_or_else(|| {
+                let names: Vec<&str> = cameras.iter().map(|c| c.name.as_str()).collect();
+                Error::config(
+                    &cfg.source,
+                    format!("camera_off[{i}].camera"),
+                    format!("no camera named `{}` (known: {})", off.camera, names.join(", ")),
+                )
+            })?;
+            Ok((c, off.from, off.to))
+        })
+        .collect()
+}
+
+/// Switches off the scheduled cameras in `frame`.
+pub fn apply_camera_off(frame: &mut Frame, schedule: &[(usize, i64, i64)]) {
+    for &(c, from, to) in schedule {
+        if (from..=to).contains(&frame.number) {
+            if let Some(v) = frame.views.get_mut(c) {
+                *v = None;
+            }
+        }
+    }
+}
+
+/// Runs the whole sequence of `cfg`.
+pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunSummary> {
+    let start = Instant::now();
+    let cameras = io::load_cameras(&cfg.cameras.file)?;
+    let schedule = camera_off_schedule(cfg, &cameras)?;
+    let format = detection_format(cfg)?;
+    let frames = io::open_detections(format, &cfg.detections.paths, &cameras, &read_options(cfg))?;
+    let mut tracks_out = cfg.output.tracks.as_deref().map(TrackCsvWriter::create).transpose()?;
+    let mut poses_out = cfg.output.poses.as_deref().map(PoseCsvWriter::create).transpose()?;
+    let mut tracker = Tracker::new(
+        &cfg.tracker,
+        cfg.detections.min_score,
+        cameras,
+        cfg.area.clone(),
+    );
+    let mut progress = Progress::new(opts.progress);
+    let mut ids = BTreeSet::new();
+    let (mut rows, mut busy) = (0usize, Duration::ZERO);
+    for frame in frames {
+        let mut frame = frame?;
+        apply_camera_off(&mut frame, &schedule);
+        let t0 = Instant::now();
+        let estimates = tracker.step(&frame);
+        busy += t0.elapsed();
+        rows += estimates.len();
+        ids.extend(estimates.iter().map(|e| e.id));
+        if let Some(w) = tracks_out.as_mut() {
+            w.write_frame(frame.number, &estimates)?;
+        }
+        if let Some(w) = poses_out.as_mut() {
+            w.write_frame(frame.number, &estimates)?;
+        }
+        progress.tick(tracker.stats().frames);
+    }
+    progress.finish();
+    let stats = tracker.stats().clone();
+    if stats.frames == 0 {
+        return Err(Error::input(
+            &cfg.detections.paths[0],
+            None,
+            "the sequence has no frames",
+        ));
+    }
+    // Commit only after the whole sequence went through: a failed run leaves
+    // no half-written file and never replaces a good one.
+    if let Some(w) = tracks_out {
+        w.finish()?;
+    }
+    if let Some(w) = poses_out {
+        w.finish()?;
+    }
+    let secs = busy.as_secs_f64();
+    Ok(RunSummary {
+        frames: stats.frames,
+        tracks_started: stats.tracks_started,
+        tracks_output: ids.len(),
+        rows_output: rows,
+        tracker_seconds: secs,
+        fps_tracker: if secs > 0.0 { stats.frames as f64 / secs } else { f64::INFINITY },
+        total_seconds: start.elapsed().as_secs_f64(),
+        stats,
+        tracks_file: cfg.output.tracks.clone(),
+        poses_file: cfg.output.poses.clone(),
+    })
+}
+
+/// A one-line progress display on stderr, for runs longer than a second.
+struct Progress {
+    enabled: bool,
+    start: Instant,
+    last: Instant,
+    shown: bool,
+}
+
+impl Progress {
+    fn new(wanted: bool) -> Progress {
+        let now = Instant::now();
+        Progress {
+            enabled: wanted && std::io::stderr().is_terminal(),
+            start: now,
+            last: now,
+            shown: false,
+        }
+    }
+
+    fn tick(&mut self, frames: usize) {
+        if !self.enabled || self.last.elapsed() < Duration::from_millis(200) {
+            return;
+        }
+        let elapsed = self.start.elapsed().as_secs_f64();
+        if elapsed < 1.0 {
+            return;
+        }
+        self.last = Instant::now();
+        self.shown = true;
+        eprint!("\r{frames} frames, {:.0} frames/s   ", frames as f64 / elapsed);
+    }
+
+    fn finish(&self) {
+        if self.shown {
+            eprintln!();
+        }
+    }
+}
+
+/// Converts the detections of `cfg` (any format) to native JSON Lines at
+/// `out`, written atomically. Returns the number of frames.
+pub fn convert(cfg: &Config, out: &std::path::Path) -> Result<usize> {
+    let cameras = io::load_cameras(&cfg.cameras.file)?;
+    let format = detection_format(cfg)?;
+    let frames = io::open_detections(format, &cfg.detections.paths, &cameras, &read_options(cfg))?;
+    let names = cameras.iter().map(|c| c.name.clone()).collect();
+    let mut writer = io::JsonlWriter::create(out, names)?;
+    let mut n = 0;
+    for frame in frames {
+        writer.write_frame(&frame?)?;
+        n += 1;
+    }
+    writer.finish()?;
+    Ok(n)
+}
