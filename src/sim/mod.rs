@@ -1,0 +1,421 @@
+//! Scene simulator with ground truth: people walking among calibrated
+//! cameras, and what a person detector would report about them.
+//!
+//! [`simulate`] yields one [`SimFrame`] per time step, lazily, so arbitrarily
+//! long sequences need constant memory; [`write_dataset`] streams the same
+//! frames to disk in the project's native formats. Everything is a pure
+//! function of the seed: the motion and each camera draw from separate
+//! random streams, so changing the detector noise leaves the people's paths
+//! unchanged.
+
+pub mod rng;
+mod scene;
+pub mod sensor;
+
+use std::f64::consts::TAU;
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::Path;
+
+use nalgebra::{Matrix3, Vector3};
+use serde::Serialize;
+
+use crate::camera::Camera;
+use crate::error::{Error, Result};
+use crate::frame::{Detection, Frame};
+use crate::skeleton::Skeleton;
+use rng::Rng;
+use scene::Scene;
+
+/// What to simulate.
+#[derive(Debug, Clone)]
+pub struct SimConfig {
+    /// Number of people, all present for the whole sequence.
+    pub people: usize,
+    /// Number of frames.
+    pub frames: usize,
+    /// Seed: the output is a pure function of it (and the other fields).
+    pub seed: u64,
+    /// Frames per second (default 25).
+    pub fps: f64,
+    /// Probability that a visible person's detection is dropped (default 0.1).
+    pub miss: f64,
+    /// Mean number of false boxes per camera and frame, Poisson (default 0.5).
+    pub false_positives: f64,
+    /// Standard deviation of each box edge in pixels (default 4).
+    pub box_noise: f64,
+    /// Standard deviation of each keypoint coordinate in pixels (default 3).
+    pub keypoint_noise: f64,
+    /// Keypoint convention of the detections; `None` gives boxes only.
+    pub skeleton: Option<Skeleton>,
+    /// `[x0, x1, y0, y1]` (metres) where people walk.
+    pub area: [f64; 4],
+    /// `(camera index, first frame, last frame)`, inclusive: the camera is
+    /// off (its view is `None`) over that range.
+    pub camera_off: Vec<(usize, i64, i64)>,
+}
+
+impl Default for SimConfig {
+    /// Three people for 100 frames in a 6 x 6 m area, boxes only.
+    fn default() -> Self {
+        SimConfig {
+            people: 3,
+            frames: 100,
+            seed: 0,
+            fps: 25.0,
+            miss: 0.1,
+            false_positives: 0.5,
+            box_noise: 4.0,
+            keypoint_noise: 3.0,
+            skeleton: None,
+            area: [0.0, 6.0, 0.0, 6.0],
+            camera_off: Vec::new(),
+        }
+    }
+}
+
+impl SimConfig {
+    /// Checks ranges; the error names the offending field and what is allowed.
+    pub fn validate(&self) -> std::result::Result<(), (&'static str, String)> {
+        let prob = |v: f64| (0.0..=1.0).contains(&v);
+        let non_negative = |v: f64| v.is_finite() && v >= 0.0;
+        let a = self.area;
+        let checks: [(bool, &'static str, &str); 6] = [
+            (
+                self.fps.is_finite() && self.fps > 0.0,
+                "fps",
+                "must be positive",
+            ),
+            (prob(self.miss), "miss", "must be a probability in [0, 1]"),
+            (
+                non_negative(self.false_positives),
+                "false_positives",
+                "must be >= 0",
+            ),
+            (non_negative(self.box_noise), "box_noise", "must be >= 0"),
+            (
+                non_negative(self.keypoint_noise),
+                "keypoint_noise",
+                "must be >= 0",
+            ),
+            (
+                a.iter().all(|v| v.is_finite()) && a[1] > a[0] && a[3] > a[2],
+                "area",
+                "must be [x0, x1, y0, y1] with x1 > x0 and y1 > y0",
+            ),
+        ];
+        match checks.iter().find(|c| !c.0) {
+            Some(&(_, key, msg)) => Err((key, msg.to_string())),
+            None => Ok(()),
+        }
+    }
+}
+
+/// One simulated time step: the detections and the truth behind them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimFrame {
+    /// Detections per camera, as the tracker would read them.
+    pub frame: Frame,
+    /// Every person in the scene at this frame.
+    pub truth: Vec<Truth>,
+}
+
+/// Ground truth of one person at one frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Truth {
+    /// Identity, 1-based and stable over the sequence.
+    pub id: u64,
+    /// Ellipsoid centre in metres; `z` is half the current height.
+    pub centre: [f64; 3],
+    /// Ellipsoid half extents: `(0.3, 0.3, height / 2)`, like CMC's ground truth.
+    pub half: [f64; 3],
+    /// 3D joints in the configured skeleton's order; empty without a skeleton.
+    pub joints: Vec<[f64; 3]>,
+}
+
+/// Lazy frame generator returned by [`simulate`].
+#[derive(Debug, Clone)]
+pub struct Simulation {
+    cameras: Vec<Camera>,
+    cfg: SimConfig,
+    scene: Scene,
+    camera_rngs: Vec<Rng>,
+    /// Number of the next frame (1-based).
+    next: i64,
+}
+
+/// The simulated sequence for `cameras` and `cfg`, frame by frame. The same
+/// inputs always give the same frames.
+///
+/// # Panics
+/// When `cfg` fails [`SimConfig::validate`].
+pub fn simulate(cameras: &[Camera], cfg: &SimConfig) -> Simulation {
+    if let Err((key, msg)) = cfg.validate() {
+        panic!("invalid simulation config: {key} {msg}");
+    }
+    Simulation {
+        cameras: cameras.to_vec(),
+        cfg: cfg.clone(),
+        scene: Scene::new(cfg, Rng::stream(cfg.seed, 0)),
+        camera_rngs: (0..cameras.len())
+            .map(|i| Rng::stream(cfg.seed, 1 + i as u64))
+            .collect(),
+        next: 1,
+    }
+}
+
+impl Simulation {
+    fn camera_on(&self, camera: usize, frame: i64) -> bool {
+        !self
+            .cfg
+            .camera_off
+            .iter()
+            .any(|&(c, first, last)| c == camera && (first..=last).contains(&frame))
+    }
+}
+
+impl Iterator for Simulation {
+    type Item = SimFrame;
+
+    fn next(&mut self) -> Option<SimFrame> {
+        if self.next > self.cfg.frames as i64 {
+            return None;
+        }
+        let number = self.next;
+        // Frame 1 shows the initial placement; every later frame one step on.
+        if number > 1 {
+            self.scene.step();
+        }
+        self.next += 1;
+        let truth = self.scene.truths(self.cfg.skeleton.as_ref());
+        let views = (0..self.cameras.len())
+            .map(|c| {
+                self.camera_on(c, number).then(|| {
+                    sensor::observe(
+                        &self.cameras[c],
+                        &truth,
+                        &self.cfg,
+                        &mut self.camera_rngs[c],
+                    )
+                })
+            })
+            .collect();
+        Some(SimFrame {
+            frame: Frame { number, views },
+            truth,
+        })
+    }
+
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        let left = (self.cfg.frames as i64 - self.next + 1).max(0) as usize;
+        (left, Some(left))
+    }
+}
+
+impl ExactSizeIterator for Simulation {}
+
+/// `n` cameras on a ring around the area `[0, area_x] x [0, area_y]`, 3-6 m
+/// up, 1920x1080, each looking at the area centre with a focal length that
+/// fits the whole area (up to 2 m above the floor) in its image.
+pub fn ring_cameras(n: usize, area_x: f64, area_y: f64) -> Vec<Camera> {
+    let (w, h) = (1920.0, 1080.0);
+    let centre = Vector3::new(area_x / 2.0, area_y / 2.0, 0.0);
+    let radius = 0.5 * area_x.hypot(area_y) + 1.5;
+    (0..n)
+        .map(|i| {
+            let angle = TAU * i as f64 / n.max(1) as f64 + 0.3;
+            // Golden-ratio steps spread the heights evenly over 3-6 m.
+            let z = 3.0 + 3.0 * (i as f64 * 0.618_034).fract();
+            let eye = centre + Vector3::new(radius * angle.cos(), radius * angle.sin(), z);
+            let r = look_at(&eye, &(centre + Vector3::new(0.0, 0.0, 0.9)));
+            let t = -(r * eye);
+            let f = fitting_focal(&r, &t, area_x, area_y, w, h);
+            let k = Matrix3::new(f, 0.0, w / 2.0, 0.0, f, h / 2.0, 0.0, 0.0, 1.0);
+            Camera::from_krt(&format!("sim{}", i + 1), w, h, &k, &r, &t)
+                .expect("a ring camera is a valid pinhole camera")
+        })
+        .collect()
+}
+
+/// World -> camera rotation of a camera at `eye` looking at `target`, image
+/// rows pointing down (world z up).
+fn look_at(eye: &Vector3<f64>, target: &Vector3<f64>) -> Matrix3<f64> {
+    let z = (target - eye).normalize();
+    let x = z.cross(&Vector3::z()).normalize();
+    let y = z.cross(&x);
+    Matrix3::from_rows(&[x.transpose(), y.transpose(), z.transpose()])
+}
+
+/// Largest focal length (with a 10% margin) that keeps the area's corners,
+/// on the floor and 2 m up, inside a `w` x `h` image.
+fn fitting_focal(r: &Matrix3<f64>, t: &Vector3<f64>, ax: f64, ay: f64, w: f64, h: f64) -> f64 {
+    let mut f = f64::INFINITY;
+    for &(x, y) in &[(0.0, 0.0), (ax, 0.0), (0.0, ay), (ax, ay)] {
+        for z in [0.0, 2.0] {
+            let c = r * Vector3::new(x, y, z) + t;
+            let (u, v) = ((c.x / c.z).abs(), (c.y / c.z).abs());
+            f = f.min(0.45 * w / u.max(1e-9)).min(0.45 * h / v.max(1e-9));
+        }
+    }
+    f
+}
+
+/// One camera's entry in `cameras.json`.
+#[derive(Serialize)]
+struct CameraRecord<'a> {
+    name: &'a str,
+    width: f64,
+    height: f64,
+    #[serde(rename = "P")]
+    p: [[f64; 4]; 3],
+}
+
+/// One line of `detections.jsonl`.
+#[derive(Serialize)]
+struct DetectionLine<'a> {
+    frame: i64,
+    camera: &'a str,
+    detections: Vec<DetectionRecord>,
+}
+
+#[derive(Serialize)]
+struct DetectionRecord {
+    #[serde(rename = "box")]
+    bbox: [f64; 4],
+    score: f64,
+    keypoints: Vec<[f64; 3]>,
+}
+
+/// Rounds pixels and scores to 1/1000: far below any noise, and it keeps
+/// the files small.
+fn milli(v: f64) -> f64 {
+    (v * 1000.0).round() / 1000.0
+}
+
+impl DetectionRecord {
+    fn new(d: &Detection) -> Self {
+        DetectionRecord {
+            bbox: d.bbox.map(milli),
+            score: milli(d.score),
+            keypoints: d.keypoints.iter().map(|k| k.map(milli)).collect(),
+        }
+    }
+}
+
+/// Writes a complete dataset to `dir` (created if needed):
+/// `cameras.json`, `detections.jsonl` (one line per camera that is on, per
+/// frame), `gt_world.txt`, `gt_pose3d.csv` (header only without a skeleton)
+/// and `config.toml` for the tracker. Frames stream to disk one at a time.
+pub fn write_dataset(cameras: &[Camera], cfg: &SimConfig, dir: &Path) -> Result<()> {
+    cfg.validate()
+        .map_err(|(key, msg)| Error::config(dir, key, msg))?;
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    write_cameras(cameras, &dir.join("cameras.json"))?;
+    let mut dets = Output::create(&dir.join("detections.jsonl"))?;
+    let mut world = Output::create(&dir.join("gt_world.txt"))?;
+    let mut pose = Output::create(&dir.join("gt_pose3d.csv"))?;
+    pose.line("frame,actor,joint,name,x,y,z")?;
+    for sf in simulate(cameras, cfg) {
+        write_detections(&mut dets, cameras, &sf.frame)?;
+        write_truth(&mut world, &mut pose, cfg.skeleton.as_ref(), &sf)?;
+    }
+    dets.finish()?;
+    world.finish()?;
+    pose.finish()?;
+    let path = dir.join("config.toml");
+    std::fs::write(&path, config_toml(cfg)).map_err(|e| Error::io(&path, e))
+}
+
+/// A buffered output file that remembers its path for error messages.
+struct Output {
+    path: std::path::PathBuf,
+    out: BufWriter<File>,
+}
+
+impl Output {
+    fn create(path: &Path) -> Result<Output> {
+        let file = File::create(path).map_err(|e| Error::io(path, e))?;
+        Ok(Output {
+            path: path.to_path_buf(),
+            out: BufWriter::new(file),
+        })
+    }
+
+    fn line(&mut self, text: &str) -> Result<()> {
+        writeln!(self.out, "{text}").map_err(|e| Error::io(&self.path, e))
+    }
+
+    fn finish(mut self) -> Result<()> {
+        self.out.flush().map_err(|e| Error::io(&self.path, e))
+    }
+}
+
+fn write_cameras(cameras: &[Camera], path: &Path) -> Result<()> {
+    let records: Vec<CameraRecord> = cameras
+        .iter()
+        .map(|c| CameraRecord {
+            name: &c.name,
+            width: c.width,
+            height: c.height,
+            p: std::array::from_fn(|r| std::array::from_fn(|k| c.p[(r, k)])),
+        })
+        .collect();
+    let json = serde_json::json!({ "cameras": records });
+    let text = serde_json::to_string_pretty(&json)
+        .map_err(|e| Error::Internal(format!("serialising cameras: {e}")))?;
+    std::fs::write(path, text + "\n").map_err(|e| Error::io(path, e))
+}
+
+fn write_detections(out: &mut Output, cameras: &[Camera], frame: &Frame) -> Result<()> {
+    for (cam, view) in cameras.iter().zip(&frame.views) {
+        let Some(dets) = view else { continue };
+        let line = DetectionLine {
+            frame: frame.number,
+            camera: &cam.name,
+            detections: dets.iter().map(DetectionRecord::new).collect(),
+        };
+        let text = serde_json::to_string(&line)
+            .map_err(|e| Error::Internal(format!("serialising detections: {e}")))?;
+        out.line(&text)?;
+    }
+    Ok(())
+}
+
+fn write_truth(
+    world: &mut Output,
+    pose: &mut Output,
+    skeleton: Option<&Skeleton>,
+    sf: &SimFrame,
+) -> Result<()> {
+    let n = sf.frame.number;
+    for t in &sf.truth {
+        let [x, y, z] = t.centre;
+        let [hx, hy, hz] = t.half;
+        world.line(&format!(
+            "{n} {} -1 -1 -1 -1 -1 {x:.5} {y:.5} {z:.5} {hx:.5} {hy:.5} {hz:.5}",
+            t.id
+        ))?;
+        let Some(s) = skeleton else { continue };
+        for (j, (p, name)) in t.joints.iter().zip(&s.joints).enumerate() {
+            pose.line(&format!(
+                "{n},{},{j},{name},{:.5},{:.5},{:.5}",
+                t.id, p[0], p[1], p[2]
+            ))?;
+        }
+    }
+    Ok(())
+}
+
+/// The tracker configuration written beside a simulated dataset.
+/// A placeholder until the configuration format settles: it names the
+/// files only and leaves every tracker parameter at its default.
+fn config_toml(cfg: &SimConfig) -> String {
+    let skeleton = cfg.skeleton.as_ref().map_or("none", |s| s.name.as_str());
+    format!(
+        "# Simulated dataset: seed {}, {} people, {} frames at {} fps, keypoints: {skeleton}\n\
+         [cameras]\nfile = \"cameras.json\"\n\n\
+         [detections]\nformat = \"jsonl\"\npaths = [\"detections.jsonl\"]\n\n\
+         [output]\ntracks = \"tracks.csv\"\nposes = \"poses.csv\"\n",
+        cfg.seed, cfg.people, cfg.frames, cfg.fps
+    )
+}
