@@ -1,1 +1,64 @@
-//! (to be written)
+//! Evaluation against ground truth: this module owns the scoring of tracker
+//! output, independent of how the output was produced.
+//!
+//! - [`mot`]: 3D multi-object tracking scores (CLEAR MOT, IDF1, OSPA(2)) on
+//!   box tracks, matching py-motmetrics 1.4.0.
+//! - [`pose`]: 3D pose scores on Shelf (PCP, MPJPE).
+//!
+//! Both read their inputs with file:line error messages and print aligned
+//! tables; the helpers they share live here.
+
+pub mod mot;
+pub mod pose;
+
+/// Right-aligned text table: one header row, then `rows`; columns are as wide
+/// as their widest cell and separated by two spaces.
+pub(crate) fn aligned_table(header: &[String], rows: &[Vec<String>]) -> String {
+    let columns = header.len();
+    let mut widths: Vec<usize> = header.iter().map(|h| h.len()).collect();
+    for row in rows {
+        for (w, cell) in widths.iter_mut().zip(row) {
+            *w = (*w).max(cell.len());
+        }
+    }
+    let mut out = String::new();
+    for row in std::iter::once(header).chain(rows.iter().map(|r| r.as_slice())) {
+        let cells: Vec<String> = (0..columns)
+            .map(|c| {
+                let cell = row.get(c).map_or("", String::as_str);
+                format!("{:>width$}", cell, width = widths[c])
+            })
+            .collect();
+        out.push_str(cells.join("  ").trim_end());
+        out.push('\n');
+    }
+    out
+}
+
+/// `100 * num / den`, NaN when the ratio is undefined (`den == 0`).
+pub(crate) fn percent(num: f64, den: f64) -> f64 {
+    if den == 0.0 {
+        f64::NAN
+    } else {
+        100.0 * num / den
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn table_columns_are_aligned() {
+        let header = vec!["A".to_string(), "Long".to_string()];
+        let rows = vec![vec!["12345".to_string(), "1".to_string()]];
+        let t = aligned_table(&header, &rows);
+        assert_eq!(t, "    A  Long\n12345     1\n");
+    }
+
+    #[test]
+    fn percent_of_nothing_is_undefined() {
+        assert!(percent(1.0, 0.0).is_nan());
+        assert_eq!(percent(1.0, 4.0), 25.0);
+    }
+}

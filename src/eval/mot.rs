@@ -1,0 +1,911 @@
+//! CLEAR MOT, IDF1 and OSPA(2) for 3D box tracks.
+//!
+//! This module owns reading ground-truth and estimated tracks
+//! ([`read_boxes`]), the pairwise distances ([`Distance`]) and the scores
+//! ([`evaluate`], [`ospa2`], [`ospa2_per_frame`]). CLEAR MOT and IDF1 follow
+//! py-motmetrics 1.4.0 event by event, so that our numbers can be compared
+//! with published ones; OSPA(2) follows `shared/fixtures/README.md`.
+
+use std::collections::{BTreeMap, HashMap};
+use std::path::Path;
+
+use serde::Serialize;
+
+use crate::error::{Error, Result};
+use crate::lap::Solver;
+
+/// OSPA(2) cut-off used by [`evaluate`] for both protocols: `0.5 * (1 - GIoU)`
+/// never exceeds 1, and 1 m is the usual ground-plane cut-off for people.
+pub const OSPA_CUTOFF: f64 = 1.0;
+
+/// One person (or track) in one frame: an axis-aligned box `centre +- half`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BoxRow {
+    /// Frame number as written in the file.
+    pub frame: i64,
+    /// Ground-truth person or track id.
+    pub id: u64,
+    /// Box centre, metres.
+    pub centre: [f64; 3],
+    /// Half extents along x, y, z, metres, non-negative.
+    pub half: [f64; 3],
+}
+
+/// Column names of our tracks CSV, in order.
+const TRACKS_HEADER: [&str; 8] = ["frame", "id", "x", "y", "z", "half_x", "half_y", "half_z"];
+
+/// Reads boxes from either layout, told apart by the first line:
+/// - our tracks CSV, header `frame,id,x,y,z,half_x,half_y,half_z`;
+/// - the MOT world layout without header, space separated:
+///   `frame id -1 -1 -1 -1 -1 x y z half_x half_y half_z`.
+///
+/// Blank lines are skipped. Non-finite numbers, negative half extents and
+/// wrong column counts are errors naming the file, line and field.
+pub fn read_boxes(path: &Path) -> Result<Vec<BoxRow>> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| (i + 1, l.trim()))
+        .filter(|(_, l)| !l.is_empty())
+        .peekable();
+    let is_csv = lines
+        .peek()
+        .is_some_and(|(_, l)| l.to_ascii_lowercase().starts_with("frame"));
+    if is_csv {
+        let (n, header) = lines.next().unwrap_or_default();
+        check_tracks_header(path, n, header)?;
+    }
+    lines
+        .map(|(n, line)| {
+            if is_csv {
+                parse_tracks_line(path, n, line)
+            } else {
+                parse_mot_line(path, n, line)
+            }
+        })
+        .collect()
+}
+
+/// Rejects a tracks CSV whose header is not exactly [`TRACKS_HEADER`].
+fn check_tracks_header(path: &Path, line: usize, header: &str) -> Result<()> {
+    let names: Vec<&str> = header.split(',').map(str::trim).collect();
+    if names != TRACKS_HEADER {
+        return Err(Error::input(
+            path,
+            Some(line),
+            format!(
+                "header is `{header}`, expected `{}`",
+                TRACKS_HEADER.join(",")
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// One row of the MOT world layout (13 whitespace-separated columns).
+fn parse_mot_line(path: &Path, line: usize, text: &str) -> Result<BoxRow> {
+    let fields: Vec<&str> = text.split_whitespace().collect();
+    let names = [
+        "frame", "id", "-1", "-1", "-1", "-1", "-1", "x", "y", "z", "half_x", "half_y", "half_z",
+    ];
+    if fields.len() != names.len() {
+        return Err(Error::input(
+            path,
+            Some(line),
+            format!(
+                "expected {} space-separated columns (frame id -1 -1 -1 -1 -1 x y z half_x half_y half_z), found {}",
+                names.len(),
+                fields.len()
+            ),
+        ));
+    }
+    let at = |i: usize| Field {
+        path,
+        line,
+        name: names[i],
+        text: fields[i],
+    };
+    box_row(
+        at(0),
+        at(1),
+        [at(7), at(8), at(9)],
+        [at(10), at(11), at(12)],
+    )
+}
+
+/// One row of our tracks CSV (8 comma-separated columns).
+fn parse_tracks_line(path: &Path, line: usize, text: &str) -> Result<BoxRow> {
+    let fields: Vec<&str> = text.split(',').map(str::trim).collect();
+    if fields.len() != TRACKS_HEADER.len() {
+        return Err(Error::input(
+            path,
+            Some(line),
+            format!(
+                "expected {} comma-separated columns ({}), found {}",
+                TRACKS_HEADER.len(),
+                TRACKS_HEADER.join(","),
+                fields.len()
+            ),
+        ));
+    }
+    let at = |i: usize| Field {
+        path,
+        line,
+        name: TRACKS_HEADER[i],
+        text: fields[i],
+    };
+    box_row(at(0), at(1), [at(2), at(3), at(4)], [at(5), at(6), at(7)])
+}
+
+/// Builds a validated [`BoxRow`] from its fields.
+fn box_row(frame: Field, id: Field, centre: [Field; 3], half: [Field; 3]) -> Result<BoxRow> {
+    let mut row = BoxRow {
+        frame: frame.integer()?,
+        id: id.unsigned()?,
+        centre: [0.0; 3],
+        half: [0.0; 3],
+    };
+    for (k, f) in centre.iter().enumerate() {
+        row.centre[k] = f.finite()?;
+    }
+    for (k, f) in half.iter().enumerate() {
+        let h = f.finite()?;
+        if h < 0.0 {
+            return Err(f.error("must not be negative"));
+        }
+        row.half[k] = h;
+    }
+    Ok(row)
+}
+
+/// A field of a text row, with what is needed to report it.
+pub(crate) struct Field<'a> {
+    pub(crate) path: &'a Path,
+    pub(crate) line: usize,
+    pub(crate) name: &'a str,
+    pub(crate) text: &'a str,
+}
+
+impl Field<'_> {
+    /// An input error about this field.
+    pub(crate) fn error(&self, what: &str) -> Error {
+        Error::input(
+            self.path,
+            Some(self.line),
+            format!("field `{}` = `{}`: {}", self.name, self.text, what),
+        )
+    }
+
+    /// A finite number.
+    pub(crate) fn finite(&self) -> Result<f64> {
+        match self.text.parse::<f64>() {
+            Ok(v) if v.is_finite() => Ok(v),
+            Ok(_) => Err(self.error("not a finite number")),
+            Err(_) => Err(self.error("not a number")),
+        }
+    }
+
+    /// An integer; `12.0` is accepted because some writers print frames as floats.
+    pub(crate) fn integer(&self) -> Result<i64> {
+        if let Ok(v) = self.text.parse::<i64>() {
+            return Ok(v);
+        }
+        match self.text.parse::<f64>() {
+            Ok(v) if v.is_finite() && v.fract() == 0.0 && v.abs() < 9.0e15 => Ok(v as i64),
+            _ => Err(self.error("not an integer")),
+        }
+    }
+
+    /// A non-negative integer.
+    pub(crate) fn unsigned(&self) -> Result<u64> {
+        let v = self.integer()?;
+        u64::try_from(v).map_err(|_| self.error("must not be negative"))
+    }
+}
+
+/// Pairwise distance between a ground-truth and an estimated box.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Distance {
+    /// `0.5 * (1 - GIoU)` of the 3D boxes, in `[0, 1]`.
+    Giou,
+    /// Euclidean distance of the (x, y) centres, metres.
+    Ground,
+}
+
+impl Distance {
+    /// The match threshold of the usual protocol: 0.5 for GIoU, 1 m on the ground.
+    pub fn default_threshold(self) -> f64 {
+        match self {
+            Distance::Giou => 0.5,
+            Distance::Ground => 1.0,
+        }
+    }
+
+    /// The distance between `a` and `b`.
+    pub fn between(self, a: &BoxRow, b: &BoxRow) -> f64 {
+        match self {
+            Distance::Giou => giou_distance(a, b),
+            Distance::Ground => {
+                let dx = a.centre[0] - b.centre[0];
+                let dy = a.centre[1] - b.centre[1];
+                dx.hypot(dy)
+            }
+        }
+    }
+
+    /// Lower-case name, as accepted by [`str::parse`].
+    pub fn name(self) -> &'static str {
+        match self {
+            Distance::Giou => "giou",
+            Distance::Ground => "ground",
+        }
+    }
+}
+
+impl std::str::FromStr for Distance {
+    type Err = String;
+
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "giou" => Ok(Distance::Giou),
+            "ground" => Ok(Distance::Ground),
+            _ => Err(format!(
+                "unknown distance `{s}`: expected `giou` or `ground`"
+            )),
+        }
+    }
+}
+
+/// `0.5 * (1 - GIoU)` of two axis-aligned 3D boxes: 0 for identical boxes,
+/// 0.5 for touching ones, towards 1 for far apart ones.
+pub fn giou_distance(a: &BoxRow, b: &BoxRow) -> f64 {
+    let (mut inter, mut hull) = (1.0, 1.0);
+    let (mut va, mut vb) = (1.0, 1.0);
+    for k in 0..3 {
+        let (a0, a1) = (a.centre[k] - a.half[k], a.centre[k] + a.half[k]);
+        let (b0, b1) = (b.centre[k] - b.half[k], b.centre[k] + b.half[k]);
+        inter *= (a1.min(b1) - a0.max(b0)).max(0.0);
+        hull *= a1.max(b1) - a0.min(b0);
+        va *= a1 - a0;
+        vb *= b1 - b0;
+    }
+    let union = va + vb - inter;
+    if hull <= 0.0 {
+        // Two identical degenerate (zero-volume) boxes.
+        return 0.0;
+    }
+    let iou = if union > 0.0 { inter / union } else { 0.0 };
+    let giou = iou - (hull - union) / hull;
+    0.5 * (1.0 - giou)
+}
+
+/// Scores of one estimate against ground truth. Percentages are 0-100 and NaN
+/// when undefined (e.g. no ground truth at all); NaN serialises as `null`.
+#[derive(Debug, Clone, Serialize)]
+pub struct MotScores {
+    /// Multiple Object Tracking Accuracy, `100 * (1 - (FN + FP + IDs) / gt_rows)`.
+    #[serde(rename = "MOTA")]
+    pub mota: f64,
+    /// Mean distance of the matched pairs (in the distance's unit, not percent).
+    #[serde(rename = "MOTP")]
+    pub motp: f64,
+    /// Identity F1, `2 IDTP / (gt_rows + est_rows)`.
+    #[serde(rename = "IDF1")]
+    pub idf1: f64,
+    /// Identity precision, `IDTP / est_rows`.
+    #[serde(rename = "IDP")]
+    pub idp: f64,
+    /// Identity recall, `IDTP / gt_rows`.
+    #[serde(rename = "IDR")]
+    pub idr: f64,
+    /// Matched estimates over all estimates.
+    pub precision: f64,
+    /// Matched ground truth over all ground truth.
+    pub recall: f64,
+    /// Estimates matched to no ground truth.
+    #[serde(rename = "FP")]
+    pub fp: usize,
+    /// Ground truth matched to no estimate.
+    #[serde(rename = "FN")]
+    pub fn_: usize,
+    /// Identity switches.
+    #[serde(rename = "IDs")]
+    pub ids: usize,
+    /// OSPA(2) over the whole sequence, order 1, cut-off [`OSPA_CUTOFF`].
+    #[serde(rename = "OSPA2")]
+    pub ospa2: f64,
+    /// Distinct frames in ground truth and estimate together.
+    pub frames: usize,
+    /// Ground-truth rows (person-frames).
+    pub gt_rows: usize,
+    /// Estimated rows (track-frames).
+    pub est_rows: usize,
+    /// Distinct ground-truth ids.
+    pub gt_ids: usize,
+    /// Distinct estimated ids.
+    pub est_ids: usize,
+}
+
+/// Scores `est` against `gt`: CLEAR MOT and IDF1 with pairs farther than
+/// `threshold` never matching, OSPA(2) with cut-off [`OSPA_CUTOFF`].
+pub fn evaluate(gt: &[BoxRow], est: &[BoxRow], distance: Distance, threshold: f64) -> MotScores {
+    let seq = Sequence::new(gt, est);
+    let clear = clear_mot(&seq, distance, threshold);
+    let idtp = id_true_positives(&clear.pair_frames, gt, est);
+    let (n_gt, n_est) = (gt.len() as f64, est.len() as f64);
+    let errors = (clear.misses + clear.false_positives + clear.switches) as f64;
+    MotScores {
+        mota: 100.0 - super::percent(errors, n_gt),
+        motp: if clear.matches == 0 {
+            f64::NAN
+        } else {
+            clear.distance_sum / clear.matches as f64
+        },
+        idf1: super::percent(2.0 * idtp, n_gt + n_est),
+        idp: super::percent(idtp, n_est),
+        idr: super::percent(idtp, n_gt),
+        precision: super::percent(clear.matches as f64, n_est),
+        recall: super::percent(clear.matches as f64, n_gt),
+        fp: clear.false_positives,
+        fn_: clear.misses,
+        ids: clear.switches,
+        ospa2: ospa2_over(
+            &seq,
+            0..seq.frames.len(),
+            distance,
+            OSPA_CUTOFF,
+            &mut Solver::new(),
+        ),
+        frames: seq.frames.len(),
+        gt_rows: gt.len(),
+        est_rows: est.len(),
+        gt_ids: distinct_ids(gt),
+        est_ids: distinct_ids(est),
+    }
+}
+
+/// Number of distinct ids among `rows`.
+fn distinct_ids(rows: &[BoxRow]) -> usize {
+    let mut ids: Vec<u64> = rows.iter().map(|r| r.id).collect();
+    ids.sort_unstable();
+    ids.dedup();
+    ids.len()
+}
+
+/// Ground truth and estimate grouped by frame, frames ascending.
+struct Sequence<'a> {
+    frames: Vec<i64>,
+    gt: Vec<Vec<&'a BoxRow>>,
+    est: Vec<Vec<&'a BoxRow>>,
+}
+
+impl<'a> Sequence<'a> {
+    /// Groups rows by frame, keeping file order within a frame (py-motmetrics
+    /// breaks assignment ties by that order).
+    fn new(gt: &'a [BoxRow], est: &'a [BoxRow]) -> Self {
+        type Pair<'b> = (Vec<&'b BoxRow>, Vec<&'b BoxRow>);
+        let mut by_frame: BTreeMap<i64, Pair<'a>> = BTreeMap::new();
+        for r in gt {
+            by_frame.entry(r.frame).or_default().0.push(r);
+        }
+        for r in est {
+            by_frame.entry(r.frame).or_default().1.push(r);
+        }
+        let mut seq = Sequence {
+            frames: Vec::with_capacity(by_frame.len()),
+            gt: Vec::with_capacity(by_frame.len()),
+            est: Vec::with_capacity(by_frame.len()),
+        };
+        for (frame, (g, e)) in by_frame {
+            seq.frames.push(frame);
+            seq.gt.push(g);
+            seq.est.push(e);
+        }
+        seq
+    }
+}
+
+/// CLEAR MOT event counts plus what IDF1 needs.
+#[derive(Debug, Default)]
+struct ClearCounts {
+    /// Matched pairs, switches included (py-motmetrics' `num_detections`).
+    matches: usize,
+    misses: usize,
+    false_positives: usize,
+    switches: usize,
+    distance_sum: f64,
+    /// For each (gt id, est id): frames in which they were within threshold.
+    pair_frames: HashMap<(u64, u64), usize>,
+}
+
+/// Replays py-motmetrics 1.4.0 `MOTAccumulator.update` over the frames: every
+/// frame of gt ∪ est is one update, as `compare_to_groundtruth` does.
+fn clear_mot(seq: &Sequence, distance: Distance, threshold: f64) -> ClearCounts {
+    let mut acc = Accumulator::default();
+    for k in 0..seq.frames.len() {
+        acc.update(k, &seq.gt[k], &seq.est[k], distance, threshold);
+    }
+    acc.counts
+}
+
+/// The state py-motmetrics keeps between updates, plus reusable buffers.
+#[derive(Default)]
+struct Accumulator {
+    /// gt id -> est id it was last matched to (`m` in py-motmetrics).
+    last_hyp: HashMap<u64, u64>,
+    /// gt id -> update index of its last match (`last_match`).
+    last_match: HashMap<u64, usize>,
+    counts: ClearCounts,
+    solver: Solver,
+    /// Gated distances of the current frame, row-major gt x est.
+    dist: Vec<f64>,
+    gt_done: Vec<bool>,
+    est_done: Vec<bool>,
+}
+
+impl Accumulator {
+    /// One frame: gate, carry forward, assign the rest, count misses and FPs.
+    fn update(&mut self, k: usize, gts: &[&BoxRow], ests: &[&BoxRow], d: Distance, thr: f64) {
+        gated_distances(gts, ests, d, thr, &mut self.dist);
+        self.count_pair_frames(gts, ests);
+        reset(&mut self.gt_done, gts.len());
+        reset(&mut self.est_done, ests.len());
+        if !gts.is_empty() && !ests.is_empty() {
+            self.carry_forward(k, gts, ests);
+            self.assign_rest(k, gts, ests);
+        }
+        self.counts.misses += self.gt_done.iter().filter(|done| !**done).count();
+        self.counts.false_positives += self.est_done.iter().filter(|done| !**done).count();
+    }
+
+    /// IDF1 counts every within-threshold pair of every frame, matched or not
+    /// (py-motmetrics' RAW events).
+    fn count_pair_frames(&mut self, gts: &[&BoxRow], ests: &[&BoxRow]) {
+        let m = ests.len();
+        for (i, g) in gts.iter().enumerate() {
+            for (j, e) in ests.iter().enumerate() {
+                if self.dist[i * m + j].is_finite() {
+                    *self.counts.pair_frames.entry((g.id, e.id)).or_default() += 1;
+                }
+            }
+        }
+    }
+
+    /// Step 1: a gt matched in the previous update keeps its hypothesis if
+    /// that hypothesis is present and within threshold. py-motmetrics 1.4.0
+    /// only carries forward matches of the immediately preceding update, not
+    /// older ones (`last_match == last_update_frameid`, since PR #127); a gt
+    /// that was missed in between goes through step 2.
+    fn carry_forward(&mut self, k: usize, gts: &[&BoxRow], ests: &[&BoxRow]) {
+        let m = ests.len();
+        for (i, g) in gts.iter().enumerate() {
+            let Some(&h) = self.last_hyp.get(&g.id) else {
+                continue;
+            };
+            if k == 0 || self.last_match.get(&g.id) != Some(&(k - 1)) {
+                continue;
+            }
+            let Some(j) = (0..m).find(|&j| !self.est_done[j] && ests[j].id == h) else {
+                continue;
+            };
+            let d = self.dist[i * m + j];
+            if d.is_finite() {
+                self.matched(k, g.id, h, i, j, d);
+            }
+        }
+    }
+
+    /// Step 2: minimum-cost assignment of what step 1 left; a gt matched to a
+    /// hypothesis other than its last one (at any earlier time) is a switch.
+    fn assign_rest(&mut self, k: usize, gts: &[&BoxRow], ests: &[&BoxRow]) {
+        let (n, m) = (gts.len(), ests.len());
+        for i in 0..n {
+            for j in 0..m {
+                if self.gt_done[i] || self.est_done[j] {
+                    self.dist[i * m + j] = f64::NAN;
+                }
+            }
+        }
+        let assignment = self.solver.solve(&self.dist, n, m).to_vec();
+        for (i, j) in assignment.into_iter().enumerate() {
+            let Some(j) = j else { continue };
+            let (o, h) = (gts[i].id, ests[j].id);
+            if self.last_hyp.get(&o).is_some_and(|&prev| prev != h) {
+                self.counts.switches += 1;
+            }
+            self.matched(k, o, h, i, j, self.dist[i * m + j]);
+        }
+    }
+
+    /// Books a match (or switch) of gt `o` (row `i`) with est `h` (column `j`).
+    fn matched(&mut self, k: usize, o: u64, h: u64, i: usize, j: usize, d: f64) {
+        self.gt_done[i] = true;
+        self.est_done[j] = true;
+        self.counts.matches += 1;
+        self.counts.distance_sum += d;
+        self.last_hyp.insert(o, h);
+        self.last_match.insert(o, k);
+    }
+}
+
+/// Clears `flags` to `len` times false.
+fn reset(flags: &mut Vec<bool>, len: usize) {
+    flags.clear();
+    flags.resize(len, false);
+}
+
+/// Row-major gt x est distances, NaN (never matched) beyond `threshold`.
+fn gated_distances(
+    gts: &[&BoxRow],
+    ests: &[&BoxRow],
+    distance: Distance,
+    threshold: f64,
+    out: &mut Vec<f64>,
+) {
+    out.clear();
+    for g in gts {
+        out.extend(ests.iter().map(|e| {
+            let d = distance.between(g, e);
+            if d <= threshold {
+                d
+            } else {
+                f64::NAN
+            }
+        }));
+    }
+}
+
+/// IDTP of the best global one-to-one assignment of gt ids to est ids, the
+/// assignment maximising the frames in which assigned pairs are within
+/// threshold (py-motmetrics `id_global_assignment`; its IDFP/IDFN follow).
+fn id_true_positives(
+    pair_frames: &HashMap<(u64, u64), usize>,
+    gt: &[BoxRow],
+    est: &[BoxRow],
+) -> f64 {
+    let gt_index = id_index(gt);
+    let est_index = id_index(est);
+    let (n, m) = (gt_index.len(), est_index.len());
+    // Every pair is feasible: a pair that never overlaps costs 0, and marking
+    // it infeasible would make the solver trade overlap for cardinality.
+    let mut cost = vec![0.0; n * m];
+    for (&(o, h), &count) in pair_frames {
+        cost[gt_index[&o] * m + est_index[&h]] = -(count as f64);
+    }
+    let assignment = crate::lap::solve(&cost, n, m);
+    assignment
+        .iter()
+        .enumerate()
+        .filter_map(|(i, j)| j.map(|j| -cost[i * m + j]))
+        .sum()
+}
+
+/// Dense indices for the distinct ids of `rows`, in order of first appearance.
+fn id_index(rows: &[BoxRow]) -> HashMap<u64, usize> {
+    let mut index = HashMap::new();
+    for r in rows {
+        let next = index.len();
+        index.entry(r.id).or_insert(next);
+    }
+    index
+}
+
+/// OSPA(2) of order 1 over the whole sequence with cut-off `cutoff`.
+///
+/// The distance of a true and an estimated track is the mean, over the frames
+/// where at least one of them exists, of `min(d, cutoff)` when both exist and
+/// `cutoff` when only one does; tracks are assigned optimally and
+/// `OSPA(2) = (cutoff * |m - n| + sum of assigned distances) / max(m, n)`,
+/// 0 when there are no tracks at all.
+pub fn ospa2(gt: &[BoxRow], est: &[BoxRow], distance: Distance, cutoff: f64) -> f64 {
+    let seq = Sequence::new(gt, est);
+    ospa2_over(
+        &seq,
+        0..seq.frames.len(),
+        distance,
+        cutoff,
+        &mut Solver::new(),
+    )
+}
+
+/// OSPA(2) over time, for plots: for each frame `t` of gt ∪ est (ascending),
+/// [`ospa2`] restricted to the frames numbered `t - window + 1 ..= t`.
+/// A `window` of 0 is taken as 1.
+pub fn ospa2_per_frame(
+    gt: &[BoxRow],
+    est: &[BoxRow],
+    distance: Distance,
+    cutoff: f64,
+    window: usize,
+) -> Vec<(i64, f64)> {
+    let seq = Sequence::new(gt, est);
+    let span = window.max(1) as i64;
+    let mut solver = Solver::new();
+    let mut start = 0;
+    (0..seq.frames.len())
+        .map(|end| {
+            let t = seq.frames[end];
+            while seq.frames[start] <= t - span {
+                start += 1;
+            }
+            (
+                t,
+                ospa2_over(&seq, start..end + 1, distance, cutoff, &mut solver),
+            )
+        })
+        .collect()
+}
+
+/// OSPA(2) on the frames with indices `range` of `seq`.
+fn ospa2_over(
+    seq: &Sequence,
+    range: std::ops::Range<usize>,
+    distance: Distance,
+    cutoff: f64,
+    solver: &mut Solver,
+) -> f64 {
+    let gt = TrackSet::new(range.clone().map(|k| &seq.gt[k]));
+    let est = TrackSet::new(range.clone().map(|k| &seq.est[k]));
+    let (n, m) = (gt.len.len(), est.len.len());
+    if n.max(m) == 0 {
+        return 0.0;
+    }
+    // Per pair: frames where both exist, and the sum of capped distances there.
+    let mut both = vec![0usize; n * m];
+    let mut capped = vec![0.0; n * m];
+    for k in range {
+        for g in &seq.gt[k] {
+            for e in &seq.est[k] {
+                let p = gt.index[&g.id] * m + est.index[&e.id];
+                both[p] += 1;
+                capped[p] += distance.between(g, e).min(cutoff);
+            }
+        }
+    }
+    let mut cost = vec![0.0; n * m];
+    for i in 0..n {
+        for j in 0..m {
+            let p = i * m + j;
+            let union = gt.len[i] + est.len[j] - both[p];
+            let alone = (union - both[p]) as f64;
+            cost[p] = (cutoff * alone + capped[p]) / union as f64;
+        }
+    }
+    let assigned: f64 = solver
+        .solve(&cost, n, m)
+        .iter()
+        .enumerate()
+        .filter_map(|(i, j)| j.map(|j| cost[i * m + j]))
+        .sum();
+    (cutoff * n.abs_diff(m) as f64 + assigned) / n.max(m) as f64
+}
+
+/// The tracks present in some frames: dense index per id and frame count.
+struct TrackSet {
+    index: HashMap<u64, usize>,
+    len: Vec<usize>,
+}
+
+impl TrackSet {
+    fn new<'a, 'b: 'a>(frames: impl Iterator<Item = &'a Vec<&'b BoxRow>>) -> Self {
+        let mut set = TrackSet {
+            index: HashMap::new(),
+            len: Vec::new(),
+        };
+        for row in frames.flatten() {
+            let next = set.len.len();
+            let i = *set.index.entry(row.id).or_insert(next);
+            if i == next {
+                set.len.push(0);
+            }
+            set.len[i] += 1;
+        }
+        set
+    }
+}
+
+/// Aligned two-line table of `scores`, percentages with two decimals.
+pub fn format_table(scores: &MotScores) -> String {
+    let pct = |v: f64| format!("{v:.2}");
+    let cells: Vec<(&str, String)> = vec![
+        ("MOTA", pct(scores.mota)),
+        ("MOTP", format!("{:.3}", scores.motp)),
+        ("IDF1", pct(scores.idf1)),
+        ("IDP", pct(scores.idp)),
+        ("IDR", pct(scores.idr)),
+        ("Prcn", pct(scores.precision)),
+        ("Rcll", pct(scores.recall)),
+        ("FP", scores.fp.to_string()),
+        ("FN", scores.fn_.to_string()),
+        ("IDs", scores.ids.to_string()),
+        ("OSPA2", format!("{:.3}", scores.ospa2)),
+        ("frames", scores.frames.to_string()),
+        ("GT", format!("{}/{}", scores.gt_ids, scores.gt_rows)),
+        ("est", format!("{}/{}", scores.est_ids, scores.est_rows)),
+    ];
+    let header: Vec<String> = cells.iter().map(|(h, _)| h.to_string()).collect();
+    let values: Vec<String> = cells.into_iter().map(|(_, v)| v).collect();
+    super::aligned_table(&header, &[values])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(frame: i64, id: u64, x: f64, y: f64) -> BoxRow {
+        BoxRow {
+            frame,
+            id,
+            centre: [x, y, 0.8],
+            half: [0.3, 0.3, 0.8],
+        }
+    }
+
+    #[test]
+    fn giou_distance_of_known_boxes() {
+        let a = row(1, 1, 0.0, 0.0);
+        assert_eq!(giou_distance(&a, &a), 0.0);
+        // Touching along x: IoU 0, hull = union, GIoU 0.
+        let b = row(1, 2, 0.6, 0.0);
+        assert!((giou_distance(&a, &b) - 0.5).abs() < 1e-12);
+        // Half overlap along x: I = V/2, U = 1.5V, C = 1.5V.
+        let c = row(1, 3, 0.3, 0.0);
+        assert!((giou_distance(&a, &c) - 0.5 * (1.0 - 1.0 / 3.0)).abs() < 1e-12);
+        // Far apart tends to 1.
+        assert!(giou_distance(&a, &row(1, 4, 100.0, 0.0)) > 0.99);
+    }
+
+    #[test]
+    fn perfect_estimate_scores_perfectly() {
+        let gt: Vec<BoxRow> = (1..=5)
+            .flat_map(|f| [row(f, 1, f as f64, 0.0), row(f, 2, f as f64, 2.0)])
+            .collect();
+        let est: Vec<BoxRow> = gt
+            .iter()
+            .map(|r| BoxRow {
+                id: r.id + 10,
+                ..*r
+            })
+            .collect();
+        let s = evaluate(&gt, &est, Distance::Giou, 0.5);
+        assert_eq!((s.fp, s.fn_, s.ids), (0, 0, 0));
+        assert_eq!(s.mota, 100.0);
+        assert_eq!(s.idf1, 100.0);
+        assert_eq!(s.ospa2, 0.0);
+        assert_eq!((s.frames, s.gt_ids, s.est_ids), (5, 2, 2));
+    }
+
+    #[test]
+    fn switch_is_counted_once_and_kept() {
+        // gt 1 follows est 10 for two frames, then est 11 takes over.
+        let gt: Vec<BoxRow> = (1..=4).map(|f| row(f, 1, 0.0, 0.0)).collect();
+        let est = vec![
+            row(1, 10, 0.0, 0.0),
+            row(2, 10, 0.0, 0.0),
+            row(3, 11, 0.0, 0.0),
+            row(4, 11, 0.0, 0.0),
+        ];
+        let s = evaluate(&gt, &est, Distance::Ground, 1.0);
+        assert_eq!((s.fp, s.fn_, s.ids), (0, 0, 1));
+        assert!((s.mota - 75.0).abs() < 1e-9);
+        assert!((s.idf1 - 50.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn previous_match_is_kept_over_a_closer_newcomer() {
+        // Frame 2: est 11 is closer, but gt 1 keeps est 10 (still in range).
+        let gt = vec![row(1, 1, 0.0, 0.0), row(2, 1, 0.0, 0.0)];
+        let est = vec![
+            row(1, 10, 0.0, 0.0),
+            row(2, 10, 0.5, 0.0),
+            row(2, 11, 0.0, 0.0),
+        ];
+        let s = evaluate(&gt, &est, Distance::Ground, 1.0);
+        assert_eq!((s.fp, s.fn_, s.ids), (1, 0, 0));
+        assert!((s.motp - 0.25).abs() < 1e-12);
+    }
+
+    #[test]
+    fn only_the_previous_frame_match_is_carried_forward() {
+        // py-motmetrics issue #41: gt 1 matches est 10, is missed in frame 2,
+        // then in frame 3 est 11 is closer than est 10: the assignment picks
+        // est 11, which is a switch.
+        let gt = vec![
+            row(1, 1, 0.0, 0.0),
+            row(2, 1, 0.0, 0.0),
+            row(3, 1, 0.0, 0.0),
+        ];
+        let est = vec![
+            row(1, 10, 0.0, 0.0),
+            row(2, 10, 5.0, 0.0),
+            row(3, 10, 0.5, 0.0),
+            row(3, 11, 0.1, 0.0),
+        ];
+        let s = evaluate(&gt, &est, Distance::Ground, 1.0);
+        assert_eq!((s.fp, s.fn_, s.ids), (2, 1, 1));
+    }
+
+    #[test]
+    fn ospa2_of_a_missing_track_is_the_cutoff() {
+        let gt = vec![row(1, 1, 0.0, 0.0), row(1, 2, 5.0, 0.0)];
+        let est = vec![row(1, 10, 0.0, 0.0)];
+        assert!((ospa2(&gt, &est, Distance::Ground, 1.0) - 0.5).abs() < 1e-12);
+        assert_eq!(ospa2(&[], &[], Distance::Ground, 1.0), 0.0);
+        // Half the frames present at distance 0: mean is c/2.
+        let gt = vec![row(1, 1, 0.0, 0.0), row(2, 1, 0.0, 0.0)];
+        let est = vec![row(1, 10, 0.0, 0.0)];
+        assert!((ospa2(&gt, &est, Distance::Ground, 1.0) - 0.5).abs() < 1e-12);
+        let over_time = ospa2_per_frame(&gt, &est, Distance::Ground, 1.0, 1);
+        assert_eq!(over_time, vec![(1, 0.0), (2, 1.0)]);
+    }
+
+    fn write_temp(name: &str, text: &str) -> std::path::PathBuf {
+        let path = std::env::temp_dir().join(format!("track-mot-{}-{name}", std::process::id()));
+        std::fs::write(&path, text).unwrap();
+        path
+    }
+
+    #[test]
+    fn reads_both_layouts() {
+        let mot = write_temp("a.txt", "1 7 -1 -1 -1 -1 -1 1 2 0.8 0.3 0.3 0.8\n\n");
+        let csv = write_temp(
+            "a.csv",
+            "frame,id,x,y,z,half_x,half_y,half_z\n1,7,1,2,0.8,0.3,0.3,0.8\n",
+        );
+        let a = read_boxes(&mot).unwrap();
+        let b = read_boxes(&csv).unwrap();
+        assert_eq!(a, b);
+        assert_eq!(a[0].centre, [1.0, 2.0, 0.8]);
+        std::fs::remove_file(mot).ok();
+        std::fs::remove_file(csv).ok();
+    }
+
+    #[test]
+    fn bad_rows_name_file_line_and_field() {
+        let cases = [
+            (
+                "nan.txt",
+                "1 7 -1 -1 -1 -1 -1 NaN 2 0.8 0.3 0.3 0.8\n",
+                ":1:",
+                "`x`",
+            ),
+            (
+                "neg.txt",
+                "1 7 -1 -1 -1 -1 -1 1 2 0.8 0.3 -0.3 0.8\n",
+                ":1:",
+                "`half_y`",
+            ),
+            (
+                "cols.txt",
+                "1 7 -1 -1 -1 -1 -1 1 2 0.8 0.3 0.3 0.8\n1 7 -1\n",
+                ":2:",
+                "13",
+            ),
+            ("hdr.csv", "frame,id,x,y\n", ":1:", "header"),
+            (
+                "inf.csv",
+                "frame,id,x,y,z,half_x,half_y,half_z\n1,2,inf,0,0,1,1,1\n",
+                ":2:",
+                "`x`",
+            ),
+        ];
+        for (name, text, line, what) in cases {
+            let path = write_temp(name, text);
+            let err = read_boxes(&path).unwrap_err().to_string();
+            assert!(err.contains(line) && err.contains(what), "{name}: {err}");
+            assert!(err.contains(name), "{name}: {err}");
+            std::fs::remove_file(path).ok();
+        }
+    }
+
+    #[test]
+    fn table_has_every_headline_number() {
+        let gt = vec![row(1, 1, 0.0, 0.0)];
+        let t = format_table(&evaluate(&gt, &gt, Distance::Giou, 0.5));
+        for key in ["MOTA", "IDF1", "FP", "FN", "IDs", "OSPA2", "100.00"] {
+            assert!(t.contains(key), "{t}");
+        }
+    }
+}

@@ -1,0 +1,80 @@
+//! Reproduces the independently computed scores in `../shared/fixtures/`
+//! (py-motmetrics 1.4.0 for CLEAR MOT and IDF1, an independent OSPA(2), and
+//! the Shelf PCP / MPJPE protocol). Expected numbers are read at test time.
+
+use std::path::PathBuf;
+
+use serde_json::Value;
+use track::eval::mot::{self, Distance};
+
+/// `../shared/fixtures/<rel>` relative to the crate root.
+fn fixture(rel: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/fixtures")
+        .join(rel)
+}
+
+fn expected(rel: &str) -> Value {
+    let path = fixture(rel);
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+fn number(v: &Value, key: &str) -> f64 {
+    v[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("expected.json: `{key}` missing or not a number in {v}"))
+}
+
+/// Checks `got` against `want` to half a unit of the printed precision.
+fn close(failures: &mut Vec<String>, what: String, got: f64, want: f64, tolerance: f64) {
+    if (got - want).abs() > tolerance {
+        failures.push(format!("{what}: got {got:.4}, expected {want}"));
+    }
+}
+
+#[test]
+fn mot_fixture_scores_reproduce() {
+    let all = expected("mot/expected.json");
+    let gt = mot::read_boxes(&fixture("mot/gt.txt")).unwrap();
+    let mut failures = Vec::new();
+    let files = all.as_object().expect("expected.json is an object");
+    assert!(!files.is_empty());
+    for (file, protocols) in files {
+        let est = mot::read_boxes(&fixture(&format!("mot/{file}"))).unwrap();
+        for (name, want) in protocols.as_object().unwrap() {
+            let distance: Distance = name.parse().unwrap();
+            let got = mot::evaluate(&gt, &est, distance, distance.default_threshold());
+            let got_json = serde_json::to_value(&got).unwrap();
+            let tag = |key: &str| format!("{file} {name} {key}");
+            for key in ["MOTA", "IDF1"] {
+                close(
+                    &mut failures,
+                    tag(key),
+                    number(&got_json, key),
+                    number(want, key),
+                    0.005,
+                );
+            }
+            close(
+                &mut failures,
+                tag("OSPA2"),
+                got.ospa2,
+                number(want, "OSPA2"),
+                0.0005,
+            );
+            for key in ["FP", "FN", "IDs", "frames"] {
+                if got_json[key] != want[key] {
+                    failures.push(format!(
+                        "{}: got {}, expected {}",
+                        tag(key),
+                        got_json[key],
+                        want[key]
+                    ));
+                }
+            }
+            eprintln!("{file} {name}\n{}", mot::format_table(&got));
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
