@@ -6,6 +6,7 @@ use std::path::PathBuf;
 
 use serde_json::Value;
 use track::eval::mot::{self, Distance};
+use track::eval::pose::{self, JointSet};
 
 /// `../shared/fixtures/<rel>` relative to the crate root.
 fn fixture(rel: &str) -> PathBuf {
@@ -74,6 +75,51 @@ fn mot_fixture_scores_reproduce() {
                 }
             }
             eprintln!("{file} {name}\n{}", mot::format_table(&got));
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// `../shared/data/<rel>` relative to the crate root.
+fn data(rel: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data")
+        .join(rel)
+}
+
+#[test]
+fn pose_fixture_scores_reproduce() {
+    let want = expected("pose/expected.json");
+    let gt = pose::read_poses(&data("shelf/gt_pose3d.csv")).unwrap();
+    let est = pose::read_poses(&fixture("pose/est_shelf15.csv")).unwrap();
+    let got = pose::evaluate_shelf(&gt, &est, JointSet::Shelf15);
+    eprintln!("{}", pose::format_table(&got));
+    let got_json = serde_json::to_value(&got).unwrap();
+    let mut failures = Vec::new();
+    close(
+        &mut failures,
+        "pcp_average".into(),
+        number(&got_json, "pcp_average"),
+        number(&want, "pcp_average"),
+        0.005,
+    );
+    for (group, tolerance) in [
+        ("pcp_per_actor", 0.005),
+        ("pcp_per_limb", 0.005),
+        ("mpjpe_mm_per_actor", 0.05),
+    ] {
+        let keys = want[group]
+            .as_object()
+            .expect("expected.json group is an object");
+        assert!(!keys.is_empty());
+        for key in keys.keys() {
+            close(
+                &mut failures,
+                format!("{group} {key}"),
+                number(&got_json[group], key),
+                number(&want[group], key),
+                tolerance,
+            );
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));

@@ -11,6 +11,7 @@ use std::path::Path;
 
 use serde::Serialize;
 
+use super::Field;
 use crate::error::{Error, Result};
 use crate::lap::Solver;
 
@@ -157,51 +158,6 @@ fn box_row(frame: Field, id: Field, centre: [Field; 3], half: [Field; 3]) -> Res
         row.half[k] = h;
     }
     Ok(row)
-}
-
-/// A field of a text row, with what is needed to report it.
-pub(crate) struct Field<'a> {
-    pub(crate) path: &'a Path,
-    pub(crate) line: usize,
-    pub(crate) name: &'a str,
-    pub(crate) text: &'a str,
-}
-
-impl Field<'_> {
-    /// An input error about this field.
-    pub(crate) fn error(&self, what: &str) -> Error {
-        Error::input(
-            self.path,
-            Some(self.line),
-            format!("field `{}` = `{}`: {}", self.name, self.text, what),
-        )
-    }
-
-    /// A finite number.
-    pub(crate) fn finite(&self) -> Result<f64> {
-        match self.text.parse::<f64>() {
-            Ok(v) if v.is_finite() => Ok(v),
-            Ok(_) => Err(self.error("not a finite number")),
-            Err(_) => Err(self.error("not a number")),
-        }
-    }
-
-    /// An integer; `12.0` is accepted because some writers print frames as floats.
-    pub(crate) fn integer(&self) -> Result<i64> {
-        if let Ok(v) = self.text.parse::<i64>() {
-            return Ok(v);
-        }
-        match self.text.parse::<f64>() {
-            Ok(v) if v.is_finite() && v.fract() == 0.0 && v.abs() < 9.0e15 => Ok(v as i64),
-            _ => Err(self.error("not an integer")),
-        }
-    }
-
-    /// A non-negative integer.
-    pub(crate) fn unsigned(&self) -> Result<u64> {
-        let v = self.integer()?;
-        u64::try_from(v).map_err(|_| self.error("must not be negative"))
-    }
 }
 
 /// Pairwise distance between a ground-truth and an estimated box.

@@ -1,0 +1,832 @@
+//! PCP and MPJPE of 3D poses on the Shelf protocol.
+//!
+//! This module owns reading ground-truth and estimated 3D poses
+//! ([`read_poses`]), mapping estimates in other joint conventions to the 15
+//! Shelf joints ([`JointSet`], including the synthesis of Shelf's neck and
+//! head top from BODY_25 / COCO keypoints, [`synthesize_head`]) and scoring
+//! ([`evaluate_shelf`]). The protocol is the one of `shared/data/README.md`.
+
+use std::collections::{BTreeMap, HashMap};
+use std::path::Path;
+
+use serde::ser::SerializeMap;
+use serde::{Serialize, Serializer};
+
+use super::Field;
+use crate::error::{Error, Result};
+
+/// A 3D point, metres.
+pub type Point = [f64; 3];
+
+/// The 15 Shelf joints in the order of `gt_pose3d.csv`.
+pub const SHELF_JOINTS: [&str; 15] = [
+    "right_ankle",
+    "right_knee",
+    "right_hip",
+    "left_hip",
+    "left_knee",
+    "left_ankle",
+    "right_wrist",
+    "right_elbow",
+    "right_shoulder",
+    "left_shoulder",
+    "left_elbow",
+    "left_wrist",
+    "neck",
+    "head_top",
+    "pelvis",
+];
+
+/// Shelf joint indices used below.
+mod shelf {
+    pub const R_HIP: usize = 2;
+    pub const L_HIP: usize = 3;
+    pub const R_SHOULDER: usize = 8;
+    pub const L_SHOULDER: usize = 9;
+    pub const NECK: usize = 12;
+    pub const HEAD_TOP: usize = 13;
+    pub const PELVIS: usize = 14;
+}
+
+/// Joints that choose the closest estimate: the 14 Shelf joints, not pelvis
+/// (pelvis is an addition of this data set, not part of the Shelf standard).
+const MATCH_JOINTS: usize = 14;
+
+/// The scored limbs: name and the two Shelf joints they join.
+pub const LIMBS: [(&str, usize, usize); 10] = [
+    ("Left Upper Arm", 9, 10),
+    ("Right Upper Arm", 8, 7),
+    ("Left Lower Arm", 10, 11),
+    ("Right Lower Arm", 7, 6),
+    ("Left Upper Leg", 3, 4),
+    ("Right Upper Leg", 2, 1),
+    ("Left Lower Leg", 4, 5),
+    ("Right Lower Leg", 1, 0),
+    ("Head", 12, 13),
+    ("Torso", 12, 14),
+];
+
+/// Ground-truth actors scored in the literature.
+pub const EVALUATED_ACTORS: [u64; 3] = [0, 1, 2];
+
+/// An estimate whose closest mean joint error exceeds this (metres) is not
+/// counted in MPJPE: it is a missed person, not an imprecise one.
+const MPJPE_GATE: f64 = 0.5;
+
+/// One joint of one person in one frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PoseRow {
+    /// Frame number.
+    pub frame: i64,
+    /// Ground-truth actor or estimated track id.
+    pub id: u64,
+    /// Joint index in the file's convention.
+    pub joint: usize,
+    /// Position, metres.
+    pub position: Point,
+    /// False when the estimate marks the joint as predicted, not observed;
+    /// true for ground truth and when the column is absent.
+    pub observed: bool,
+}
+
+/// Reads poses in either layout, told apart by the header:
+/// - ground truth `frame,actor,joint,name,x,y,z` (names must match
+///   [`SHELF_JOINTS`]);
+/// - estimates `frame,id,joint,x,y,z` with an optional trailing
+///   `observed` column of 0/1.
+///
+/// Errors name the file, line and field.
+pub fn read_poses(path: &Path) -> Result<Vec<PoseRow>> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| (i + 1, l.trim()))
+        .filter(|(_, l)| !l.is_empty());
+    let Some((_, header)) = lines.next() else {
+        return Err(Error::input(
+            path,
+            None,
+            "empty file: expected a header line",
+        ));
+    };
+    let layout = Layout::from_header(path, header)?;
+    lines.map(|(n, line)| layout.parse(path, n, line)).collect()
+}
+
+/// The column layouts [`read_poses`] accepts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Layout {
+    GroundTruth,
+    Estimate { observed: bool },
+}
+
+const GT_HEADER: [&str; 7] = ["frame", "actor", "joint", "name", "x", "y", "z"];
+const EST_HEADER: [&str; 7] = ["frame", "id", "joint", "x", "y", "z", "observed"];
+
+impl Layout {
+    fn from_header(path: &Path, header: &str) -> Result<Self> {
+        let names: Vec<&str> = header.split(',').map(str::trim).collect();
+        if names == GT_HEADER {
+            Ok(Layout::GroundTruth)
+        } else if names == EST_HEADER[..6] {
+            Ok(Layout::Estimate { observed: false })
+        } else if names == EST_HEADER {
+            Ok(Layout::Estimate { observed: true })
+        } else {
+            Err(Error::input(
+                path,
+                Some(1),
+                format!(
+                    "header is `{header}`, expected `{}` or `{}` (optionally with `,observed`)",
+                    GT_HEADER.join(","),
+                    EST_HEADER[..6].join(",")
+                ),
+            ))
+        }
+    }
+
+    fn names(self) -> &'static [&'static str] {
+        match self {
+            Layout::GroundTruth => &GT_HEADER,
+            Layout::Estimate { observed: false } => &EST_HEADER[..6],
+            Layout::Estimate { observed: true } => &EST_HEADER,
+        }
+    }
+
+    fn parse(self, path: &Path, line: usize, text: &str) -> Result<PoseRow> {
+        let names = self.names();
+        let fields: Vec<&str> = text.split(',').map(str::trim).collect();
+        if fields.len() != names.len() {
+            return Err(Error::input(
+                path,
+                Some(line),
+                format!(
+                    "expected {} comma-separated columns ({}), found {}",
+                    names.len(),
+                    names.join(","),
+                    fields.len()
+                ),
+            ));
+        }
+        let at = |i: usize| Field {
+            path,
+            line,
+            name: names[i],
+            text: fields[i],
+        };
+        let xyz = if self == Layout::GroundTruth { 4 } else { 3 };
+        let joint = at(2).unsigned()? as usize;
+        let mut row = PoseRow {
+            frame: at(0).integer()?,
+            id: at(1).unsigned()?,
+            joint,
+            position: [
+                at(xyz).finite()?,
+                at(xyz + 1).finite()?,
+                at(xyz + 2).finite()?,
+            ],
+            observed: true,
+        };
+        match self {
+            Layout::GroundTruth => {
+                let Some(expected) = SHELF_JOINTS.get(joint) else {
+                    return Err(at(2).error("Shelf joints are numbered 0 to 14"));
+                };
+                if fields[3] != *expected {
+                    return Err(at(3).error(&format!("joint {joint} is `{expected}`")));
+                }
+            }
+            Layout::Estimate { observed: true } => {
+                row.observed = match fields[6] {
+                    "1" => true,
+                    "0" => false,
+                    _ => return Err(at(6).error("expected 0 or 1")),
+                };
+            }
+            Layout::Estimate { observed: false } => {}
+        }
+        Ok(row)
+    }
+}
+
+/// The joint convention of an estimate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum JointSet {
+    /// The 15 Shelf joints, in [`SHELF_JOINTS`] order.
+    Shelf15,
+    /// OpenPose BODY_25 (0 nose, 1 neck, 2-4 right arm, 5-7 left arm,
+    /// 8 mid-hip, 9-11 right leg, 12-14 left leg, 15/16 eyes, 17/18 ears,
+    /// 19-24 feet).
+    Body25,
+    /// COCO 17 (0 nose, 1/2 eyes, 3/4 ears, 5/6 shoulders, 7/8 elbows,
+    /// 9/10 wrists, 11/12 hips, 13/14 knees, 15/16 ankles; left first).
+    Coco17,
+}
+
+/// Face keypoints of a source convention: nose, left/right eye, left/right ear.
+struct Face {
+    nose: usize,
+    eyes: [usize; 2],
+    ears: [usize; 2],
+}
+
+impl JointSet {
+    /// Number of joints in this convention.
+    pub fn len(self) -> usize {
+        match self {
+            JointSet::Shelf15 => 15,
+            JointSet::Body25 => 25,
+            JointSet::Coco17 => 17,
+        }
+    }
+
+    /// Always false: every convention has joints (for clippy's `len` rule).
+    pub fn is_empty(self) -> bool {
+        false
+    }
+
+    /// Source joint of each Shelf joint that exists directly; neck, head top
+    /// (and, for COCO, pelvis) are `None` and synthesised.
+    fn direct(self) -> [Option<usize>; 15] {
+        match self {
+            JointSet::Shelf15 => std::array::from_fn(Some),
+            JointSet::Body25 => [
+                Some(11),
+                Some(10),
+                Some(9),
+                Some(12),
+                Some(13),
+                Some(14),
+                Some(4),
+                Some(3),
+                Some(2),
+                Some(5),
+                Some(6),
+                Some(7),
+                None,
+                None,
+                Some(8),
+            ],
+            JointSet::Coco17 => [
+                Some(16),
+                Some(14),
+                Some(12),
+                Some(11),
+                Some(13),
+                Some(15),
+                Some(10),
+                Some(8),
+                Some(6),
+                Some(5),
+                Some(7),
+                Some(9),
+                None,
+                None,
+                None,
+            ],
+        }
+    }
+
+    fn face(self) -> Option<Face> {
+        match self {
+            JointSet::Shelf15 => None,
+            JointSet::Body25 => Some(Face {
+                nose: 0,
+                eyes: [16, 15],
+                ears: [18, 17],
+            }),
+            JointSet::Coco17 => Some(Face {
+                nose: 0,
+                eyes: [1, 2],
+                ears: [3, 4],
+            }),
+        }
+    }
+
+    /// Maps one pose in this convention (`None` = joint missing) to the 15
+    /// Shelf joints. Neck and head top come from [`synthesize_head`]; pelvis
+    /// falls back to the hip midpoint when the source has no mid-hip.
+    pub fn to_shelf(self, joints: &[Option<Point>]) -> [Option<Point>; 15] {
+        let get = |i: usize| joints.get(i).copied().flatten();
+        let mut out: [Option<Point>; 15] = self.direct().map(|src| src.and_then(get));
+        if out[shelf::PELVIS].is_none() {
+            out[shelf::PELVIS] = midpoint(out[shelf::L_HIP], out[shelf::R_HIP]);
+        }
+        if let Some(face) = self.face() {
+            let head = HeadKeypoints {
+                left_shoulder: out[shelf::L_SHOULDER],
+                right_shoulder: out[shelf::R_SHOULDER],
+                nose: get(face.nose),
+                eyes: face.eyes.map(get),
+                ears: face.ears.map(get),
+            };
+            if let Some((neck, top)) = synthesize_head(&head) {
+                out[shelf::NECK] = Some(neck);
+                out[shelf::HEAD_TOP] = Some(top);
+            }
+        }
+        out
+    }
+}
+
+/// The keypoints [`synthesize_head`] uses; `[left, right]` pairs.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct HeadKeypoints {
+    /// Left shoulder.
+    pub left_shoulder: Option<Point>,
+    /// Right shoulder.
+    pub right_shoulder: Option<Point>,
+    /// Nose.
+    pub nose: Option<Point>,
+    /// Left and right eye.
+    pub eyes: [Option<Point>; 2],
+    /// Left and right ear.
+    pub ears: [Option<Point>; 2],
+}
+
+/// Where Shelf's neck sits on the segment from the shoulder midpoint to the
+/// head centre: Shelf labels "neck" at the bottom of the head (chin level),
+/// about 0.14 m above the shoulder midpoint in `gt_pose3d.csv`.
+const NECK_ALONG_HEAD_AXIS: f64 = 0.7;
+/// Height of the head top above the head centre, in head-axis lengths: the
+/// vertex is about 0.13 m above the ears, the ears about 0.19 m above the
+/// shoulder joints.
+const TOP_ALONG_HEAD_AXIS: f64 = 0.75;
+/// Forward shift of the head top, in head-axis lengths: the vertex lies
+/// slightly in front of the ear line.
+const TOP_FORWARD: f64 = 0.1;
+
+/// Synthesises Shelf's `neck` (bottom of the head) and `head_top` from
+/// shoulders and face keypoints; `None` without both shoulders or any face
+/// keypoint.
+///
+/// With `S` the shoulder midpoint and `H` the head centre (midpoint of the
+/// ears; else of the eyes; else the nose; else a single ear or eye):
+/// - `a = H - S`, `L = |a|`, `u = a / L` (the head axis, which follows a
+///   leaning or falling person, unlike the world vertical);
+/// - `f` = the facing direction: `nose - H` with its component along `u`
+///   removed, normalised; zero when the nose is missing or on the axis;
+/// - `neck = S + 0.7 a`;
+/// - `head_top = H + 0.75 L u + 0.1 L f`.
+pub fn synthesize_head(k: &HeadKeypoints) -> Option<(Point, Point)> {
+    let s = midpoint(k.left_shoulder, k.right_shoulder)?;
+    let h = midpoint(k.ears[0], k.ears[1])
+        .or_else(|| midpoint(k.eyes[0], k.eyes[1]))
+        .or(k.nose)
+        .or(k.ears[0])
+        .or(k.ears[1])
+        .or(k.eyes[0])
+        .or(k.eyes[1])?;
+    let a = sub(h, s);
+    let len = norm(a);
+    if len == 0.0 {
+        return None;
+    }
+    let u = scale(a, 1.0 / len);
+    let facing = k
+        .nose
+        .map(|n| {
+            let v = sub(n, h);
+            sub(v, scale(u, dot(v, u)))
+        })
+        .filter(|f| norm(*f) > 1e-9)
+        .map_or([0.0; 3], |f| scale(f, 1.0 / norm(f)));
+    let neck = add(s, scale(a, NECK_ALONG_HEAD_AXIS));
+    let top = add(
+        h,
+        add(
+            scale(u, TOP_ALONG_HEAD_AXIS * len),
+            scale(facing, TOP_FORWARD * len),
+        ),
+    );
+    Some((neck, top))
+}
+
+fn midpoint(a: Option<Point>, b: Option<Point>) -> Option<Point> {
+    Some(scale(add(a?, b?), 0.5))
+}
+fn add(a: Point, b: Point) -> Point {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+fn sub(a: Point, b: Point) -> Point {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn scale(a: Point, s: f64) -> Point {
+    [a[0] * s, a[1] * s, a[2] * s]
+}
+fn dot(a: Point, b: Point) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+fn norm(a: Point) -> f64 {
+    dot(a, a).sqrt()
+}
+fn dist(a: Point, b: Point) -> f64 {
+    norm(sub(a, b))
+}
+
+/// Shelf scores. Percentages are 0-100; MPJPE in millimetres. Per-actor maps
+/// are keyed by the actor number as a string, as in `expected.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct PoseScores {
+    /// PCP of each evaluated actor over the frames it appears in.
+    pub pcp_per_actor: BTreeMap<String, f64>,
+    /// Mean of the per-actor PCPs (the number papers quote).
+    pub pcp_average: f64,
+    /// PCP of each limb over all evaluated actor-frames, in [`LIMBS`] order.
+    #[serde(serialize_with = "ordered_map")]
+    pub pcp_per_limb: Vec<(String, f64)>,
+    /// MPJPE of each actor over its actor-frames whose closest estimate is
+    /// within 500 mm mean error (NaN when there are none).
+    pub mpjpe_mm_per_actor: BTreeMap<String, f64>,
+    /// MPJPE over all those actor-frames together.
+    pub mpjpe_mm: f64,
+    /// Distinct frames with at least one evaluated actor.
+    pub frames: usize,
+}
+
+/// Serialises `(key, value)` pairs as a JSON object, keeping their order.
+fn ordered_map<S: Serializer>(
+    pairs: &[(String, f64)],
+    serializer: S,
+) -> std::result::Result<S::Ok, S::Error> {
+    let mut map = serializer.serialize_map(Some(pairs.len()))?;
+    for (k, v) in pairs {
+        map.serialize_entry(k, v)?;
+    }
+    map.end()
+}
+
+/// Scores `est` (in convention `joints`) against Shelf ground truth `gt`.
+///
+/// For every frame in which an evaluated actor ([`EVALUATED_ACTORS`])
+/// appears with all 15 joints, the estimate of that frame with the smallest
+/// mean error over the 14 Shelf joints (pelvis excluded; missing estimated
+/// joints are left out of the mean) is scored: a limb is correct when the
+/// mean of its two joint errors is at most half its true length; without an
+/// estimate every limb is wrong. MPJPE averages the same 14 joints over the
+/// actor-frames whose closest estimate is within 500 mm. Estimated joint
+/// indices outside the convention are ignored.
+pub fn evaluate_shelf(gt: &[PoseRow], est: &[PoseRow], joints: JointSet) -> PoseScores {
+    let truth: BTreeMap<(i64, u64), [Point; 15]> = group(gt, 15)
+        .into_iter()
+        .filter(|((_, actor), _)| EVALUATED_ACTORS.contains(actor))
+        .filter_map(|(key, pose)| complete(&pose).map(|p| (key, p)))
+        .collect();
+    let mut estimates: HashMap<i64, Vec<[Option<Point>; 15]>> = HashMap::new();
+    for ((frame, _), pose) in group(est, joints.len()) {
+        estimates
+            .entry(frame)
+            .or_default()
+            .push(joints.to_shelf(&pose));
+    }
+    let mut tally = Tally::default();
+    for (&(frame, actor), truth_pose) in &truth {
+        let candidates = estimates.get(&frame).map_or(&[][..], Vec::as_slice);
+        tally.add(actor, truth_pose, closest(truth_pose, candidates));
+    }
+    let frames = truth
+        .keys()
+        .map(|(f, _)| *f)
+        .collect::<std::collections::BTreeSet<_>>();
+    tally.scores(frames.len())
+}
+
+/// Groups rows into poses of `len` joints (missing joints `None`).
+fn group(rows: &[PoseRow], len: usize) -> BTreeMap<(i64, u64), Vec<Option<Point>>> {
+    let mut poses: BTreeMap<(i64, u64), Vec<Option<Point>>> = BTreeMap::new();
+    for r in rows.iter().filter(|r| r.joint < len) {
+        poses
+            .entry((r.frame, r.id))
+            .or_insert_with(|| vec![None; len])[r.joint] = Some(r.position);
+    }
+    poses
+}
+
+/// All 15 joints, if none is missing.
+fn complete(pose: &[Option<Point>]) -> Option<[Point; 15]> {
+    let mut out = [[0.0; 3]; 15];
+    for (o, p) in out.iter_mut().zip(pose) {
+        *o = (*p)?;
+    }
+    (pose.len() == 15).then_some(out)
+}
+
+/// Per-joint errors of the candidate closest to `truth` by mean error over
+/// the 14 Shelf joints (missing joints: infinite error, left out of the
+/// mean), with that mean; `None` when no candidate has any of those joints.
+fn closest(truth: &[Point; 15], candidates: &[[Option<Point>; 15]]) -> Option<([f64; 15], f64)> {
+    candidates
+        .iter()
+        .filter_map(|c| {
+            let errors: [f64; 15] =
+                std::array::from_fn(|j| c[j].map_or(f64::INFINITY, |p| dist(p, truth[j])));
+            let present: Vec<f64> = errors[..MATCH_JOINTS]
+                .iter()
+                .copied()
+                .filter(|e| e.is_finite())
+                .collect();
+            (!present.is_empty())
+                .then(|| (errors, present.iter().sum::<f64>() / present.len() as f64))
+        })
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+}
+
+/// Running counts behind [`PoseScores`].
+#[derive(Default)]
+struct Tally {
+    /// actor -> (actor-frames, correct limbs).
+    pcp: BTreeMap<u64, (usize, usize)>,
+    /// limb -> correct over all actor-frames.
+    limbs: [usize; 10],
+    /// actor -> (counted actor-frames, sum of their mean errors in metres).
+    mpjpe: BTreeMap<u64, (usize, f64)>,
+}
+
+impl Tally {
+    fn add(&mut self, actor: u64, truth: &[Point; 15], best: Option<([f64; 15], f64)>) {
+        let pcp = self.pcp.entry(actor).or_default();
+        pcp.0 += 1;
+        let mpjpe = self.mpjpe.entry(actor).or_default();
+        let Some((errors, mean)) = best else {
+            return;
+        };
+        for (k, &(_, a, b)) in LIMBS.iter().enumerate() {
+            let length = dist(truth[a], truth[b]);
+            if 0.5 * (errors[a] + errors[b]) <= 0.5 * length {
+                pcp.1 += 1;
+                self.limbs[k] += 1;
+            }
+        }
+        if mean <= MPJPE_GATE {
+            mpjpe.0 += 1;
+            mpjpe.1 += mean;
+        }
+    }
+
+    fn scores(&self, frames: usize) -> PoseScores {
+        let per_actor: BTreeMap<String, f64> = EVALUATED_ACTORS
+            .iter()
+            .map(|a| {
+                let (n, correct) = self.pcp.get(a).copied().unwrap_or_default();
+                (
+                    a.to_string(),
+                    super::percent(correct as f64, (10 * n) as f64),
+                )
+            })
+            .collect();
+        let actor_frames: usize = self.pcp.values().map(|(n, _)| n).sum();
+        let mpjpe_mm = |(n, sum): (usize, f64)| {
+            if n == 0 {
+                f64::NAN
+            } else {
+                1000.0 * sum / n as f64
+            }
+        };
+        let all = self
+            .mpjpe
+            .values()
+            .fold((0, 0.0), |acc, &(n, s)| (acc.0 + n, acc.1 + s));
+        PoseScores {
+            pcp_average: per_actor.values().sum::<f64>() / per_actor.len() as f64,
+            pcp_per_actor: per_actor,
+            pcp_per_limb: LIMBS
+                .iter()
+                .zip(self.limbs)
+                .map(|(&(name, _, _), c)| {
+                    (
+                        name.to_string(),
+                        super::percent(c as f64, actor_frames as f64),
+                    )
+                })
+                .collect(),
+            mpjpe_mm_per_actor: EVALUATED_ACTORS
+                .iter()
+                .map(|a| {
+                    let v = self.mpjpe.get(a).copied().unwrap_or_default();
+                    (a.to_string(), mpjpe_mm(v))
+                })
+                .collect(),
+            mpjpe_mm: mpjpe_mm(all),
+            frames,
+        }
+    }
+}
+
+/// Aligned table: PCP and MPJPE per actor and on average, then PCP per limb.
+pub fn format_table(scores: &PoseScores) -> String {
+    let mut header = vec!["".to_string()];
+    let mut pcp = vec!["PCP %".to_string()];
+    let mut mpjpe = vec!["MPJPE mm".to_string()];
+    for (actor, v) in &scores.pcp_per_actor {
+        header.push(format!("actor {actor}"));
+        pcp.push(format!("{v:.2}"));
+        mpjpe.push(
+            scores
+                .mpjpe_mm_per_actor
+                .get(actor)
+                .map_or(String::new(), |m| format!("{m:.1}")),
+        );
+    }
+    header.push("average".to_string());
+    pcp.push(format!("{:.2}", scores.pcp_average));
+    mpjpe.push(format!("{:.1}", scores.mpjpe_mm));
+    let mut out = super::aligned_table(&header, &[pcp, mpjpe]);
+    let limb_header = vec!["limb".to_string(), "PCP %".to_string()];
+    let limbs: Vec<Vec<String>> = scores
+        .pcp_per_limb
+        .iter()
+        .map(|(name, v)| vec![name.clone(), format!("{v:.2}")])
+        .collect();
+    out.push('\n');
+    out.push_str(&super::aligned_table(&limb_header, &limbs));
+    out.push_str(&format!("frames: {}\n", scores.frames));
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An upright person at the origin facing +x, Shelf joints, metres.
+    fn shelf_person() -> [Point; 15] {
+        [
+            [0.0, -0.1, 0.0],  // right ankle
+            [0.0, -0.1, 0.5],  // right knee
+            [0.0, -0.1, 0.9],  // right hip
+            [0.0, 0.1, 0.9],   // left hip
+            [0.0, 0.1, 0.5],   // left knee
+            [0.0, 0.1, 0.0],   // left ankle
+            [0.0, -0.2, 0.9],  // right wrist
+            [0.0, -0.2, 1.15], // right elbow
+            [0.0, -0.2, 1.4],  // right shoulder
+            [0.0, 0.2, 1.4],   // left shoulder
+            [0.0, 0.2, 1.15],  // left elbow
+            [0.0, 0.2, 0.9],   // left wrist
+            [0.0, 0.0, 1.53],  // neck
+            [0.0, 0.0, 1.73],  // head top
+            [0.0, 0.0, 0.9],   // pelvis
+        ]
+    }
+
+    fn rows(frame: i64, id: u64, pose: &[Point]) -> Vec<PoseRow> {
+        pose.iter()
+            .enumerate()
+            .map(|(joint, &position)| PoseRow {
+                frame,
+                id,
+                joint,
+                position,
+                observed: true,
+            })
+            .collect()
+    }
+
+    fn body25_person() -> Vec<Option<Point>> {
+        let s = shelf_person();
+        let mut b = vec![None; 25];
+        for (shelf_joint, &src) in JointSet::Body25.direct().iter().enumerate() {
+            if let Some(src) = src {
+                b[src] = Some(s[shelf_joint]);
+            }
+        }
+        b[0] = Some([0.1, 0.0, 1.6]); // nose
+        b[15] = Some([0.08, -0.03, 1.63]); // right eye
+        b[16] = Some([0.08, 0.03, 1.63]); // left eye
+        b[17] = Some([0.0, -0.08, 1.6]); // right ear
+        b[18] = Some([0.0, 0.08, 1.6]); // left ear
+        b
+    }
+
+    #[test]
+    fn synthesised_head_of_an_upright_person_facing_x() {
+        let shelf = JointSet::Body25.to_shelf(&body25_person());
+        let neck = shelf[shelf::NECK].unwrap();
+        let top = shelf[shelf::HEAD_TOP].unwrap();
+        let (shoulders, ears) = (1.4, 1.6);
+        assert!(neck[2] > shoulders && neck[2] < ears, "neck {neck:?}");
+        assert!(top[2] > ears + 0.1, "head top {top:?}");
+        assert!(top[0] > 0.0, "head top leans towards the face: {top:?}");
+        assert!(neck[1].abs() < 1e-12 && top[1].abs() < 1e-12);
+        // Exactly the documented formula: L = 0.2 (ears 0.2 m above shoulders).
+        let expect_top = [0.1 * 0.2, 0.0, ears + 0.75 * 0.2];
+        assert!(dist(top, expect_top) < 1e-12, "{top:?}");
+        assert!(dist(neck, [0.0, 0.0, shoulders + 0.7 * 0.2]) < 1e-12);
+        assert_eq!(shelf[shelf::PELVIS], Some([0.0, 0.0, 0.9]));
+    }
+
+    #[test]
+    fn head_falls_back_to_eyes_then_nose() {
+        let mut b = body25_person();
+        b[17] = None;
+        b[18] = None;
+        let with_eyes = JointSet::Body25.to_shelf(&b)[shelf::HEAD_TOP].unwrap();
+        assert!(with_eyes[2] > 1.7, "{with_eyes:?}");
+        b[15] = None;
+        b[16] = None;
+        assert!(JointSet::Body25.to_shelf(&b)[shelf::HEAD_TOP].is_some());
+        b[0] = None;
+        assert!(JointSet::Body25.to_shelf(&b)[shelf::HEAD_TOP].is_none());
+    }
+
+    #[test]
+    fn coco_maps_limbs_and_synthesises_pelvis() {
+        let s = shelf_person();
+        let mut c = vec![None; 17];
+        for (shelf_joint, &src) in JointSet::Coco17.direct().iter().enumerate() {
+            if let Some(src) = src {
+                c[src] = Some(s[shelf_joint]);
+            }
+        }
+        c[0] = Some([0.1, 0.0, 1.6]);
+        c[3] = Some([0.0, 0.08, 1.6]);
+        c[4] = Some([0.0, -0.08, 1.6]);
+        let shelf = JointSet::Coco17.to_shelf(&c);
+        for j in 0..12 {
+            assert_eq!(shelf[j], Some(s[j]), "joint {}", SHELF_JOINTS[j]);
+        }
+        assert_eq!(shelf[shelf::PELVIS], Some([0.0, 0.0, 0.9]));
+        assert!(shelf[shelf::HEAD_TOP].is_some());
+    }
+
+    #[test]
+    fn perfect_and_missing_estimates() {
+        let person = shelf_person();
+        let shifted =
+            |dx: f64| -> Vec<Point> { person.iter().map(|p| [p[0] + dx, p[1], p[2]]).collect() };
+        // Actors 3 m apart; only actor 0 is estimated (exactly), plus a
+        // spurious pose far from everyone. Any estimate may serve any actor.
+        let gt: Vec<PoseRow> = (0..3)
+            .flat_map(|a| rows(1, a, &shifted(3.0 * a as f64)))
+            .collect();
+        let mut est = rows(1, 7, &person);
+        est.extend(rows(1, 8, &shifted(-20.0)));
+        // Actor 2 also appears in a frame without any estimate.
+        let mut gt = gt;
+        gt.extend(rows(2, 2, &person));
+        let s = evaluate_shelf(&gt, &est, JointSet::Shelf15);
+        assert_eq!(s.pcp_per_actor["0"], 100.0);
+        assert_eq!(s.pcp_per_actor["1"], 0.0);
+        assert_eq!(s.pcp_per_actor["2"], 0.0);
+        assert!((s.pcp_average - 100.0 / 3.0).abs() < 1e-9);
+        assert_eq!(s.mpjpe_mm_per_actor["0"], 0.0);
+        assert!(s.mpjpe_mm_per_actor["1"].is_nan());
+        assert_eq!(s.frames, 2);
+        assert_eq!(s.pcp_per_limb[0].1, 25.0);
+        assert!(format_table(&s).contains("Torso"));
+    }
+
+    #[test]
+    fn limb_threshold_is_half_the_true_length() {
+        let person = shelf_person();
+        let gt = rows(1, 0, &person);
+        // Shift the left elbow by 0.12 m: upper arm (0.25 m) mean error 0.06
+        // <= 0.125, lower arm the same; shift the left wrist by 0.3 m: lower
+        // arm mean (0.12 + 0.3) / 2 = 0.21 > 0.125.
+        let mut moved = person;
+        moved[10][0] += 0.12;
+        moved[11][0] += 0.3;
+        let s = evaluate_shelf(&gt, &rows(1, 5, &moved), JointSet::Shelf15);
+        let limb = |name: &str| s.pcp_per_limb.iter().find(|(n, _)| n == name).unwrap().1;
+        assert_eq!(limb("Left Upper Arm"), 100.0);
+        assert_eq!(limb("Left Lower Arm"), 0.0);
+        assert_eq!(s.pcp_per_actor["0"], 90.0);
+    }
+
+    #[test]
+    fn readers_check_headers_and_fields() {
+        let dir = std::env::temp_dir();
+        let write = |name: &str, text: &str| {
+            let p = dir.join(format!("track-pose-{}-{name}", std::process::id()));
+            std::fs::write(&p, text).unwrap();
+            p
+        };
+        let ok = write("ok.csv", "frame,id,joint,x,y,z,observed\n3,1,0,1,2,3,0\n");
+        let r = read_poses(&ok).unwrap();
+        assert_eq!(r[0].position, [1.0, 2.0, 3.0]);
+        assert!(!r[0].observed);
+        let cases = [
+            ("hdr.csv", "frame,x\n", ":1:"),
+            ("nan.csv", "frame,id,joint,x,y,z\n3,1,0,nan,2,3\n", "`x`"),
+            (
+                "obs.csv",
+                "frame,id,joint,x,y,z,observed\n3,1,0,1,2,3,2\n",
+                "`observed`",
+            ),
+            (
+                "name.csv",
+                "frame,actor,joint,name,x,y,z\n3,1,0,neck,1,2,3\n",
+                ":2:",
+            ),
+            ("cols.csv", "frame,id,joint,x,y,z\n3,1,0,1,2\n", ":2:"),
+        ];
+        for (name, text, what) in cases {
+            let p = write(name, text);
+            let err = read_poses(&p).unwrap_err().to_string();
+            assert!(err.contains(what) && err.contains(name), "{name}: {err}");
+            std::fs::remove_file(p).ok();
+        }
+        std::fs::remove_file(ok).ok();
+    }
+}
