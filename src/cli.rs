@@ -46,6 +46,9 @@ pub struct RunArgs {
     /// No progress bar and no summary line on stderr.
     #[arg(short, long)]
     pub quiet: bool,
+    /// Override a config value: `--set tracker.tau_c=10` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
     /// Override the tracks output file of the config.
     #[arg(long, value_name = "FILE")]
     pub tracks: Option<PathBuf>,

@@ -13,11 +13,12 @@ pub fn run(args: &RunArgs) -> Result<()> {
         return Err(Error::Config {
             path: "<command line>".into(),
             key: "--config".into(),
-            message: "no config file given (try `track --config configs/cmc1.toml`, or `track --help`)"
-                .into(),
+            message:
+                "no config file given (try `track --config configs/cmc1.toml`, or `track --help`)"
+                    .into(),
         });
     };
-    let mut cfg = Config::load(path)?;
+    let mut cfg = Config::load_with(path, &args.set)?;
     if let Some(t) = &args.tracks {
         cfg.output.tracks = Some(t.clone());
     }
@@ -73,7 +74,7 @@ pub fn eval_pose(args: &EvalPoseArgs) -> Result<()> {
             message: format!("unknown protocol `{}` (known: shelf)", args.protocol),
         });
     }
-    let gt = pose::read_gt(&args.gt)?;
+    let gt = pose::read_poses(&args.gt)?;
     let est = pose::read_poses(&args.poses)?;
     let joints = match args.joints {
         JointsArg::Body25 => pose::JointSet::Body25,

@@ -249,7 +249,30 @@ impl Config {
 
     /// Parses and validates config text that came from `path`.
     pub fn from_toml(text: &str, path: &Path) -> Result<Config> {
-        let mut cfg: Config = toml::from_str(text).map_err(|e| toml_error(path, text, e))?;
+        Config::from_toml_with(text, path, &[])
+    }
+
+    /// Like [`Config::load`], with `key=value` overrides (dotted keys, TOML
+    /// values, e.g. `tracker.tau_c=10`) applied before validation.
+    pub fn load_with(path: &Path, overrides: &[String]) -> Result<Config> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        Config::from_toml_with(&text, path, overrides)
+    }
+
+    /// Parses config text from `path`, applies `key=value` overrides, validates.
+    pub fn from_toml_with(text: &str, path: &Path, overrides: &[String]) -> Result<Config> {
+        let mut cfg: Config = if overrides.is_empty() {
+            toml::from_str(text).map_err(|e| toml_error(path, text, e))?
+        } else {
+            let mut table: toml::Table =
+                toml::from_str(text).map_err(|e| toml_error(path, text, e))?;
+            for o in overrides {
+                apply_override(&mut table, o)?;
+            }
+            table
+                .try_into()
+                .map_err(|e: toml::de::Error| Error::input(path, None, e.message().to_string()))?
+        };
         cfg.source = path.to_path_buf();
         cfg.base = path.parent().map(Path::to_path_buf).unwrap_or_default();
         cfg.resolve_paths();
@@ -389,6 +412,31 @@ impl TrackerParams {
         }
         Ok(())
     }
+}
+
+/// Sets one dotted `key=value` in a TOML table; the value is parsed as TOML
+/// (so `3`, `true`, `[1, 2]`, `"text"`), or taken as a string if it is not.
+fn apply_override(table: &mut toml::Table, spec: &str) -> Result<()> {
+    let bad = |m: &str| Error::config("<command line>", spec, m);
+    let (key, value) = spec
+        .split_once('=')
+        .ok_or_else(|| bad("expected key=value"))?;
+    let value: toml::Value = toml::from_str::<toml::Table>(&format!("v = {value}"))
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| toml::Value::String(value.to_string()));
+    let parts: Vec<&str> = key.trim().split('.').collect();
+    let (last, parents) = parts.split_last().ok_or_else(|| bad("empty key"))?;
+    let mut t = table;
+    for p in parents {
+        t = t
+            .entry(p.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+            .as_table_mut()
+            .ok_or_else(|| bad(&format!("`{p}` is not a table")))?;
+    }
+    t.insert(last.to_string(), value);
+    Ok(())
 }
 
 /// Turns a TOML parse error into one naming file, line and the key.

@@ -66,14 +66,21 @@ fn camera_off_schedule(cfg: &Config, cameras: &[crate::Camera]) -> Result<Vec<(u
         .iter()
         .enumerate()
         .map(|(i, off)| {
-            let c = cameras.iter().position(|c| c.name == off.camera).ok_or_else(|| {
-                let names: Vec<&str> = cameras.iter().map(|c| c.name.as_str()).collect();
-                Error::config(
-                    &cfg.source,
-                    format!("camera_off[{i}].camera"),
-                    format!("no camera named `{}` (known: {})", off.camera, names.join(", ")),
-                )
-            })?;
+            let c = cameras
+                .iter()
+                .position(|c| c.name == off.camera)
+                .ok_or_else(|| {
+                    let names: Vec<&str> = cameras.iter().map(|c| c.name.as_str()).collect();
+                    Error::config(
+                        &cfg.source,
+                        format!("camera_off[{i}].camera"),
+                        format!(
+                            "no camera named `{}` (known: {})",
+                            off.camera,
+                            names.join(", ")
+                        ),
+                    )
+                })?;
             Ok((c, off.from, off.to))
         })
         .collect()
@@ -97,8 +104,18 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunSummary> {
     let schedule = camera_off_schedule(cfg, &cameras)?;
     let format = detection_format(cfg)?;
     let frames = io::open_detections(format, &cfg.detections.paths, &cameras, &read_options(cfg))?;
-    let mut tracks_out = cfg.output.tracks.as_deref().map(TrackCsvWriter::create).transpose()?;
-    let mut poses_out = cfg.output.poses.as_deref().map(PoseCsvWriter::create).transpose()?;
+    let mut tracks_out = cfg
+        .output
+        .tracks
+        .as_deref()
+        .map(TrackCsvWriter::create)
+        .transpose()?;
+    let mut poses_out = cfg
+        .output
+        .poses
+        .as_deref()
+        .map(PoseCsvWriter::create)
+        .transpose()?;
     let mut tracker = Tracker::new(
         &cfg.tracker,
         cfg.detections.min_score,
@@ -148,7 +165,11 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunSummary> {
         tracks_output: ids.len(),
         rows_output: rows,
         tracker_seconds: secs,
-        fps_tracker: if secs > 0.0 { stats.frames as f64 / secs } else { f64::INFINITY },
+        fps_tracker: if secs > 0.0 {
+            stats.frames as f64 / secs
+        } else {
+            f64::INFINITY
+        },
         total_seconds: start.elapsed().as_secs_f64(),
         stats,
         tracks_file: cfg.output.tracks.clone(),
@@ -185,7 +206,10 @@ impl Progress {
         }
         self.last = Instant::now();
         self.shown = true;
-        eprint!("\r{frames} frames, {:.0} frames/s   ", frames as f64 / elapsed);
+        eprint!(
+            "\r{frames} frames, {:.0} frames/s   ",
+            frames as f64 / elapsed
+        );
     }
 
     fn finish(&self) {
