@@ -36,12 +36,19 @@ pub struct Candidate<'a> {
 pub struct AssocParams {
     /// Ground-plane gate (m).
     pub tau_g: f64,
-    /// Cost gate.
+    /// Cost gate at the nominal detection probability.
     pub tau_c: f64,
-    /// Std of left/top as a fraction of the predicted box height.
-    pub box_pos_std: f64,
-    /// Std of ln w, ln h.
-    pub box_size_std: f64,
+    /// Gate on the squared Mahalanobis distance of a box (4 dof).
+    pub gate_mahalanobis: f64,
+    /// Nominal detection probability of a visible person.
+    pub p_detect: f64,
+    /// Floor of the detection probability of an occluded person.
+    pub p_detect_min: f64,
+    /// Lower the detection probability of tracks hidden by nearer ones.
+    pub occlusion: bool,
+    /// Std of `[left, top, ln w, ln h]`, left and top as fractions of the
+    /// predicted box height.
+    pub box_std: [f64; 4],
 }
 
 /// A track paired with a detection, carrying the innovation that scored it.
@@ -68,13 +75,13 @@ pub struct Association {
 /// the box's size, as a detector's does. Depending on the prediction, not on
 /// the detection, keeps `S` detection-independent.
 pub fn box_noise(z_hat: &BoxVector, p: &AssocParams) -> Matrix4<f64> {
-    let pos = p.box_pos_std * z_hat[3].exp();
-    let size = p.box_size_std;
+    let h = z_hat[3].exp();
+    let [l, t, w, hh] = p.box_std;
     Matrix4::from_diagonal(&nalgebra::Vector4::new(
-        pos * pos,
-        pos * pos,
-        size * size,
-        size * size,
+        (l * h).powi(2),
+        (t * h).powi(2),
+        w * w,
+        hh * hh,
     ))
 }
 
@@ -99,7 +106,16 @@ fn box_overlaps_image(z: &BoxVector, camera: &Camera) -> bool {
     l < camera.width && t < camera.height && l + w > 0.0 && t + h > 0.0
 }
 
-/// Associates `tracks` with one camera's candidates.
+/// Associates `tracks` with one camera's candidates: the single best
+/// assignment hypothesis of this camera, where each track either takes one
+/// detection or is missed.
+///
+/// Taking detection `j` costs `-ln(P_D g_ij / kappa)`, missing costs
+/// `-ln(1 - P_D)`; only their difference matters, so the cost of a pair is
+/// `nll_ij - tau_i` with `tau_i = tau_C + logit(P_D,i) - logit(P_D)`: at the
+/// nominal detection probability a pair is worth taking below `tau_C`, and a
+/// track hidden behind a nearer one (lower `P_D,i`) needs a better match.
+/// Solved as a rectangular assignment with one "missed" column per track.
 pub fn associate(
     tracks: &[Track],
     camera: &Camera,
@@ -108,9 +124,12 @@ pub fn associate(
     p: &AssocParams,
 ) -> Association {
     let (n, m) = (tracks.len(), candidates.len());
-    let mut cost = vec![f64::INFINITY; n * m];
+    let pd = detection_probabilities(tracks, camera, p);
+    let cols = m + n;
+    let mut cost = vec![f64::INFINITY; n * cols];
     let mut innovations: Vec<Option<BoxInnovation>> = Vec::with_capacity(n);
     for (i, track) in tracks.iter().enumerate() {
+        cost[i * cols + m + i] = 0.0;
         let c = track.kin.centre();
         let centre = Vector2::new(c.x, c.y);
         let near: Vec<usize> = (0..m)
@@ -124,30 +143,77 @@ pub fn associate(
             box_innovation(track, camera, weights, p)
         };
         if let Some(inn) = &inn {
+            let tau = p.tau_c + logit(pd[i]) - logit(p.p_detect);
             for j in near {
-                let c = inn.nll(&candidates[j].z);
-                if c <= p.tau_c {
-                    cost[i * m + j] = c;
+                let z = &candidates[j].z;
+                let c = inn.nll(z) - tau;
+                if c < 0.0 && inn.mahalanobis2(z) <= p.gate_mahalanobis {
+                    cost[i * cols + j] = c;
                 }
             }
         }
         innovations.push(inn);
     }
-    let assignment = lap::solve(&cost, n, m);
+    let assignment = lap::solve(&cost, n, cols);
     let mut taken = vec![false; m];
     let mut matches = Vec::new();
     for (i, a) in assignment.into_iter().enumerate() {
-        if let (Some(j), Some(inn)) = (a, innovations[i].take()) {
-            taken[j] = true;
-            matches.push(Match {
-                track: i,
-                candidate: j,
-                innovation: inn,
-            });
+        if let Some(j) = a.filter(|&j| j < m) {
+            if let Some(inn) = innovations[i].take() {
+                taken[j] = true;
+                matches.push(Match {
+                    track: i,
+                    candidate: j,
+                    innovation: inn,
+                });
+            }
         }
     }
     let unmatched = (0..m).filter(|&j| !taken[j]).collect();
     Association { matches, unmatched }
+}
+
+fn logit(p: f64) -> f64 {
+    (p / (1.0 - p)).ln()
+}
+
+/// Detection probability of each track in `camera`: nominal, reduced by the
+/// share of its predicted box covered by the box of a nearer track.
+pub fn detection_probabilities(tracks: &[Track], camera: &Camera, p: &AssocParams) -> Vec<f64> {
+    if !p.occlusion {
+        return vec![p.p_detect; tracks.len()];
+    }
+    let boxes: Vec<Option<(BoxVector, f64)>> = tracks
+        .iter()
+        .map(|t| {
+            let depth = camera.depth(&t.kin.centre());
+            project_box(camera, &t.kin.mean).map(|b| (b, depth))
+        })
+        .collect();
+    boxes
+        .iter()
+        .map(|bi| {
+            let Some((bi, di)) = bi else { return p.p_detect };
+            let covered = boxes
+                .iter()
+                .flatten()
+                .filter(|(_, dk)| *dk < *di)
+                .map(|(bk, _)| covered_fraction(bi, bk))
+                .fold(0.0, f64::max);
+            (p.p_detect * (1.0 - covered)).max(p.p_detect_min)
+        })
+        .collect()
+}
+
+/// Share of box `a`'s area inside box `b` (both `[l, t, ln w, ln h]`).
+fn covered_fraction(a: &BoxVector, b: &BoxVector) -> f64 {
+    let (aw, ah, bw, bh) = (a[2].exp(), a[3].exp(), b[2].exp(), b[3].exp());
+    let iw = (a[0] + aw).min(b[0] + bw) - a[0].max(b[0]);
+    let ih = (a[1] + ah).min(b[1] + bh) - a[1].max(b[1]);
+    if iw <= 0.0 || ih <= 0.0 {
+        return 0.0;
+    }
+    iw * ih / (aw * ah)
 }
 
 /// Builds the candidates of one camera: detections scoring at least

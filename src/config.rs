@@ -158,10 +158,12 @@ pub struct TrackerParams {
     pub shape_noise: f64,
     /// Acceleration std of keypoints (m/s^2). Default 20: limbs swing fast.
     pub accel_keypoint: f64,
-    /// Std of box left/top, as a fraction of the box height. Default 0.04.
-    pub box_pos_std: f64,
-    /// Std of box ln width and ln height. Default 0.08.
-    pub box_size_std: f64,
+    /// Std of the box measurement `[left, top, ln w, ln h]`; left and top as
+    /// fractions of the box height (a detector's pixel error grows with the
+    /// person's size). Default [0.06, 0.03, 0.13, 0.06]: the spread of
+    /// FairMOT boxes around the projected CMC ground truth; edges along the
+    /// body (top, height) are much steadier than across it (left, width).
+    pub box_std: [f64; 4],
     /// Std of a 2D keypoint in pixels. Default 8.
     pub keypoint_std: f64,
     /// Keypoints scoring below this are not used. Default 0.3.
@@ -169,8 +171,30 @@ pub struct TrackerParams {
     /// Ground-plane gate tau_G (m): track centre vs. back-projected box
     /// bottom centre. Default 1.0.
     pub tau_g: f64,
-    /// Cost gate tau_C on -ln N(b; z_hat, S). Default 12.
+    /// Cost gate tau_C on -ln N(b; z_hat, S), at the nominal detection
+    /// probability. Default 16: correct pairs on CMC cost 8-13 (the
+    /// normalising term of a 400-pixel box alone is about 8), a newborn
+    /// track's wide covariance costs more.
     pub tau_c: f64,
+    /// Gate on the squared Mahalanobis distance of a box (4 dof). Default
+    /// 25 (chi-square 4 dof: p = 4e-5): unlike `tau_c` it does not depend on
+    /// the box's size.
+    pub gate_mahalanobis: f64,
+    /// Detection probability of a visible person. Default 0.95.
+    pub p_detect: f64,
+    /// Detection probability of a person fully hidden by a nearer one.
+    /// Default 0.4: detectors often still find half-hidden people, and a
+    /// lower floor starves hidden tracks until they die (CMC2: IDF1 74 at
+    /// 0.2, 86 at 0.4).
+    pub p_detect_min: f64,
+    /// Lower the detection probability of tracks whose predicted box is
+    /// covered by a nearer track's. Default true.
+    pub occlusion: bool,
+    /// Associate camera after camera, each against the state updated by the
+    /// cameras before it (true), or every camera against the prediction, as
+    /// the method's independent per-camera assignments do (false). Default false:
+    /// on CMC2 a wrong pick in one camera no longer drags the others along.
+    pub sequential_cameras: bool,
     /// Mean-shift bandwidth of birth (m). Default 0.4.
     pub birth_bandwidth: f64,
     /// Distinct cameras that must see a new person before a track is born.
@@ -209,12 +233,16 @@ impl Default for TrackerParams {
             accel_z: 0.5,
             shape_noise: 0.3,
             accel_keypoint: 20.0,
-            box_pos_std: 0.04,
-            box_size_std: 0.08,
+            box_std: [0.06, 0.03, 0.13, 0.06],
             keypoint_std: 8.0,
             keypoint_min_score: 0.3,
             tau_g: 1.0,
-            tau_c: 12.0,
+            tau_c: 16.0,
+            gate_mahalanobis: 25.0,
+            p_detect: 0.95,
+            p_detect_min: 0.4,
+            occlusion: true,
+            sequential_cameras: false,
             birth_bandwidth: 0.4,
             birth_min_cameras: 2,
             birth_min_score: 0.5,
@@ -357,11 +385,10 @@ impl TrackerParams {
     pub fn validate(&self) -> std::result::Result<(), (String, String)> {
         let positive = [
             ("fps", self.fps),
-            ("box_pos_std", self.box_pos_std),
-            ("box_size_std", self.box_size_std),
             ("keypoint_std", self.keypoint_std),
             ("tau_g", self.tau_g),
             ("birth_bandwidth", self.birth_bandwidth),
+            ("gate_mahalanobis", self.gate_mahalanobis),
             ("birth_vel_std", self.birth_vel_std),
             ("birth_shape_std", self.birth_shape_std),
             ("ut_alpha", self.ut_alpha),
@@ -396,6 +423,11 @@ impl TrackerParams {
         for (k, v) in unit {
             if !(0.0..=1.0).contains(&v) {
                 return Err((k.into(), format!("must be in [0, 1], got {v}")));
+            }
+        }
+        for (k, v) in [("p_detect", self.p_detect), ("p_detect_min", self.p_detect_min)] {
+            if !(v > 0.0 && v < 1.0) {
+                return Err((k.into(), format!("must be strictly between 0 and 1, got {v}")));
             }
         }
         if self.birth_min_cameras == 0 {

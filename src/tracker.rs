@@ -1,7 +1,7 @@
 //! The tracker: a pool of tracks and the per-frame step that runs the
 //! pipeline stages in order.
 
-use crate::associate::{associate, box_innovation, candidates, AssocParams, Candidate};
+use crate::associate::{associate, box_innovation, candidates, AssocParams, Association, Candidate};
 use crate::birth::{distinct_cameras, mean_shift, one_per_camera, BirthPoint, BirthPrior};
 use crate::camera::Camera;
 use crate::config::{Area, TrackerParams};
@@ -79,8 +79,11 @@ impl Tracker {
             assoc: AssocParams {
                 tau_g: params.tau_g,
                 tau_c: params.tau_c,
-                box_pos_std: params.box_pos_std,
-                box_size_std: params.box_size_std,
+                gate_mahalanobis: params.gate_mahalanobis,
+                p_detect: params.p_detect,
+                p_detect_min: params.p_detect_min,
+                occlusion: params.occlusion,
+                box_std: params.box_std,
             },
             keypoint: KeypointParams {
                 std: params.keypoint_std,
@@ -122,9 +125,23 @@ impl Tracker {
         let views = self.candidates(frame);
         let mut detected = vec![false; self.tracks.len()];
         let mut births = Vec::new();
-        for (c, view) in views.iter().enumerate() {
-            if let Some(cands) = view {
-                self.correct(c, cands, &mut detected, &mut births);
+        if self.params.sequential_cameras {
+            for (c, view) in views.iter().enumerate() {
+                if let Some(cands) = view {
+                    let assoc = self.associate(c, cands);
+                    self.correct(c, cands, assoc, &mut detected, &mut births);
+                }
+            }
+        } else {
+            let assocs: Vec<_> = views
+                .iter()
+                .enumerate()
+                .map(|(c, v)| v.as_ref().map(|cands| self.associate(c, cands)))
+                .collect();
+            for (c, (view, assoc)) in views.iter().zip(assocs).enumerate() {
+                if let (Some(cands), Some(assoc)) = (view, assoc) {
+                    self.correct(c, cands, assoc, &mut detected, &mut births);
+                }
             }
         }
         let any_camera_on = views.iter().any(Option::is_some);
@@ -167,19 +184,31 @@ impl Tracker {
 
     /// Associates camera `c`, updates the matched tracks, and records the
     /// unmatched candidates as birth points.
+    fn associate(&self, c: usize, cands: &[Candidate]) -> Association {
+        associate(&self.tracks, &self.cameras[c], cands, &self.kin_weights, &self.assoc)
+    }
+
     fn correct(
         &mut self,
         c: usize,
         cands: &[Candidate],
+        assoc: Association,
         detected: &mut [bool],
         births: &mut Vec<BirthPoint>,
     ) {
         let camera = &self.cameras[c];
-        let assoc = associate(&self.tracks, camera, cands, &self.kin_weights, &self.assoc);
         for m in &assoc.matches {
             let track = &mut self.tracks[m.track];
             let cand = &cands[m.candidate];
-            update_box(track, &m.innovation, &cand.z);
+            // An innovation computed before another camera updated this
+            // track is stale: predict the box again from the current state.
+            if detected[m.track] {
+                if let Some(inn) = box_innovation(track, camera, &self.kin_weights, &self.assoc) {
+                    update_box(track, &inn, &cand.z);
+                }
+            } else {
+                update_box(track, &m.innovation, &cand.z);
+            }
             self.stats.keypoints_gated +=
                 update_keypoints(track, camera, cand.det, &self.kp_weights, &self.keypoint);
             detected[m.track] = true;
