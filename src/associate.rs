@@ -10,7 +10,8 @@ use crate::camera::Camera;
 use crate::frame::Detection;
 use crate::lap;
 use crate::measurement::{box_measurement, project_box, BoxVector};
-use crate::state::{Track, KIN_DIM};
+use crate::motion::shape_jump;
+use crate::state::{Gaussian, Track, KIN_DIM};
 use crate::ukf::{unscented_innovation, Innovation, Weights};
 use nalgebra::{Matrix4, Vector2};
 
@@ -46,6 +47,10 @@ pub struct AssocParams {
     pub p_detect_min: f64,
     /// Lower the detection probability of tracks hidden by nearer ones.
     pub occlusion: bool,
+    /// Std of the log half-axes added in the shape-change mode (0: off).
+    pub shape_jump_std: f64,
+    /// Prior probability of a shape change in a frame.
+    pub shape_jump_prob: f64,
     /// Std of `[left, top, ln w, ln h]`, left and top as fractions of the
     /// predicted box height.
     pub box_std: [f64; 4],
@@ -60,6 +65,9 @@ pub struct Match {
     pub candidate: usize,
     /// The innovation, reused by the update.
     pub innovation: BoxInnovation,
+    /// Whether the pair was scored under the shape-change mode: the update
+    /// must then start from the track's state with that mode's covariance.
+    pub shape_jump: bool,
 }
 
 /// Result of one camera's association.
@@ -88,17 +96,17 @@ pub fn box_noise(z_hat: &BoxVector, p: &AssocParams) -> Matrix4<f64> {
 /// Innovation of `track` in `camera`, or `None` when the track is not
 /// visible there (behind the camera or its box fully outside the image).
 pub fn box_innovation(
-    track: &Track,
+    kin: &Gaussian<KIN_DIM>,
     camera: &Camera,
     weights: &Weights,
     p: &AssocParams,
 ) -> Option<BoxInnovation> {
-    let z0 = project_box(camera, &track.kin.mean)?;
+    let z0 = project_box(camera, &kin.mean)?;
     if !box_overlaps_image(&z0, camera) {
         return None;
     }
     let r = box_noise(&z0, p);
-    unscented_innovation(&track.kin, weights, &r, |x| project_box(camera, x))
+    unscented_innovation(kin, weights, &r, |x| project_box(camera, x))
 }
 
 fn box_overlaps_image(z: &BoxVector, camera: &Camera) -> bool {
@@ -127,7 +135,9 @@ pub fn associate(
     let pd = detection_probabilities(tracks, camera, p);
     let cols = m + n;
     let mut cost = vec![f64::INFINITY; n * cols];
-    let mut innovations: Vec<Option<BoxInnovation>> = Vec::with_capacity(n);
+    let mut jumped = vec![false; n * cols];
+    let mut innovations: Vec<[Option<BoxInnovation>; 2]> = Vec::with_capacity(n);
+    let jump_penalty = -p.shape_jump_prob.ln();
     for (i, track) in tracks.iter().enumerate() {
         cost[i * cols + m + i] = 0.0;
         let c = track.kin.centre();
@@ -140,31 +150,60 @@ pub fn associate(
         let inn = if near.is_empty() {
             None
         } else {
-            box_innovation(track, camera, weights, p)
+            box_innovation(&track.kin, camera, weights, p)
         };
+        let tau = p.tau_c + logit(pd[i]) - logit(p.p_detect);
+        let pair_cost = |inn: &BoxInnovation, z: &BoxVector, penalty: f64| {
+            let c = inn.nll(z) + penalty - tau;
+            (c < 0.0 && inn.mahalanobis2(z) <= p.gate_mahalanobis).then_some(c)
+        };
+        let mut unexplained = !near.is_empty();
         if let Some(inn) = &inn {
-            let tau = p.tau_c + logit(pd[i]) - logit(p.p_detect);
-            for j in near {
-                let z = &candidates[j].z;
-                let c = inn.nll(z) - tau;
-                if c < 0.0 && inn.mahalanobis2(z) <= p.gate_mahalanobis {
+            for &j in &near {
+                if let Some(c) = pair_cost(inn, &candidates[j].z, 0.0) {
                     cost[i * cols + j] = c;
+                    unexplained = false;
                 }
             }
         }
-        innovations.push(inn);
+        // Shape-change mode (a fall, a jump, a crouch): scored only when the
+        // normal mode explains none of the nearby boxes, which keeps its cost
+        // off the common path.
+        let jump = if unexplained && p.shape_jump_std > 0.0 {
+            box_innovation(
+                &shape_jump(&track.kin, p.shape_jump_std),
+                camera,
+                weights,
+                p,
+            )
+        } else {
+            None
+        };
+        if let Some(jinn) = &jump {
+            for &j in &near {
+                if let Some(c) = pair_cost(jinn, &candidates[j].z, jump_penalty) {
+                    if c < cost[i * cols + j] {
+                        cost[i * cols + j] = c;
+                        jumped[i * cols + j] = true;
+                    }
+                }
+            }
+        }
+        innovations.push([inn, jump]);
     }
     let assignment = lap::solve(&cost, n, cols);
     let mut taken = vec![false; m];
     let mut matches = Vec::new();
     for (i, a) in assignment.into_iter().enumerate() {
         if let Some(j) = a.filter(|&j| j < m) {
-            if let Some(inn) = innovations[i].take() {
+            let shape_jump = jumped[i * cols + j];
+            if let Some(inn) = innovations[i][shape_jump as usize].take() {
                 taken[j] = true;
                 matches.push(Match {
                     track: i,
                     candidate: j,
                     innovation: inn,
+                    shape_jump,
                 });
             }
         }
@@ -193,7 +232,9 @@ pub fn detection_probabilities(tracks: &[Track], camera: &Camera, p: &AssocParam
     boxes
         .iter()
         .map(|bi| {
-            let Some((bi, di)) = bi else { return p.p_detect };
+            let Some((bi, di)) = bi else {
+                return p.p_detect;
+            };
             let covered = boxes
                 .iter()
                 .flatten()

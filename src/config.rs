@@ -151,11 +151,20 @@ pub struct TrackerParams {
     /// Acceleration std of the centre in x and y (m/s^2). Default 2.4
     /// (0.15 m/frame^2 at 4 fps: people turn and stop within a second).
     pub accel_xy: f64,
+    /// Time constant (s) with which the velocity reverts to zero; 0: pure
+    /// constant velocity. Default 1.0: a lost track stops within a second or
+    /// two instead of walking off, so re-detection finds it.
+    pub velocity_decay: f64,
     /// Acceleration std of the centre in z (m/s^2). Default 0.5.
     pub accel_z: f64,
     /// Random-walk std of the log half-axes (1/sqrt(s)). Default 0.3, so a
     /// fall (half-height 0.85 -> 0.4 m in a second) stays within reach.
     pub shape_noise: f64,
+    /// Std (m) of the "feet on the floor" pseudo-measurement that ties the
+    /// centre height to the half-height each frame; 0 switches it off.
+    /// Default 0 (off): on CMC2 it cost identity switches (IDF1 96 -> 72-80
+    /// at 0.05-0.2), since it lets height errors move the centre.
+    pub floor_std: f64,
     /// Acceleration std of keypoints (m/s^2). Default 20: limbs swing fast.
     pub accel_keypoint: f64,
     /// Std of the box measurement `[left, top, ln w, ln h]`; left and top as
@@ -190,6 +199,12 @@ pub struct TrackerParams {
     /// Lower the detection probability of tracks whose predicted box is
     /// covered by a nearer track's. Default true.
     pub occlusion: bool,
+    /// Shape-change mode: extra std of the log half-axes when a track's
+    /// boxes no longer fit its shape (falls, jumps, crouches); 0 switches it
+    /// off. Default 0.5: lying down halves the height and doubles a width.
+    pub shape_jump_std: f64,
+    /// Prior probability per frame of such a change. Default 0.02.
+    pub shape_jump_prob: f64,
     /// Associate camera after camera, each against the state updated by the
     /// cameras before it (true), or every camera against the prediction, as
     /// the method's independent per-camera assignments do (false). Default false:
@@ -205,6 +220,9 @@ pub struct TrackerParams {
     pub birth_min_score: f64,
     /// No birth within this ground distance of an existing track (m). Default 0.5.
     pub birth_exclusion: f64,
+    /// A birth within this ground distance (m) of a tentative (lost) track
+    /// re-identifies that track instead of starting a new one. Default 1.5.
+    pub reid_radius: f64,
     /// Standard person: ellipsoid half-axes at birth (m). Default [0.3, 0.3, 0.85].
     pub birth_half: [f64; 3],
     /// Birth position std in x, y and z (m). Default [0.3, 0.3, 0.1].
@@ -213,8 +231,11 @@ pub struct TrackerParams {
     pub birth_vel_std: f64,
     /// Birth std of the log half-axes. Default 0.2.
     pub birth_shape_std: f64,
-    /// Tentative tracks missed for more frames than this are deleted. Default 12.
-    pub max_misses: usize,
+    /// Tentative tracks missed for longer than this (seconds) are deleted.
+    /// Default 6: long enough for a person lying unseen on the floor, or
+    /// hidden in a crowd, to keep their identity; lost tracks stop moving
+    /// (see `velocity_decay`), so a late re-detection still finds them.
+    pub max_missed_seconds: f64,
     /// Duplicate removal: 3D IoU above this removes the younger track. Default 0.7.
     pub duplicate_iou: f64,
     /// Unscented transform alpha. Default 1.
@@ -230,8 +251,10 @@ impl Default for TrackerParams {
         TrackerParams {
             fps: 25.0,
             accel_xy: 2.4,
+            velocity_decay: 1.0,
             accel_z: 0.5,
             shape_noise: 0.3,
+            floor_std: 0.0,
             accel_keypoint: 20.0,
             box_std: [0.06, 0.03, 0.13, 0.06],
             keypoint_std: 8.0,
@@ -242,16 +265,19 @@ impl Default for TrackerParams {
             p_detect: 0.95,
             p_detect_min: 0.4,
             occlusion: true,
+            shape_jump_std: 0.5,
+            shape_jump_prob: 0.02,
             sequential_cameras: false,
             birth_bandwidth: 0.4,
             birth_min_cameras: 2,
             birth_min_score: 0.5,
             birth_exclusion: 0.5,
+            reid_radius: 1.5,
             birth_half: [0.3, 0.3, 0.85],
             birth_pos_std: [0.3, 0.3, 0.1],
             birth_vel_std: 1.0,
             birth_shape_std: 0.2,
-            max_misses: 12,
+            max_missed_seconds: 6.0,
             duplicate_iou: 0.7,
             ut_alpha: 1.0,
             ut_beta: 2.0,
@@ -403,7 +429,12 @@ impl TrackerParams {
             ("accel_z", self.accel_z),
             ("shape_noise", self.shape_noise),
             ("accel_keypoint", self.accel_keypoint),
+            ("floor_std", self.floor_std),
+            ("velocity_decay", self.velocity_decay),
+            ("shape_jump_std", self.shape_jump_std),
             ("birth_exclusion", self.birth_exclusion),
+            ("reid_radius", self.reid_radius),
+            ("max_missed_seconds", self.max_missed_seconds),
             ("ut_beta", self.ut_beta),
             ("ut_kappa", self.ut_kappa),
         ];
@@ -425,9 +456,16 @@ impl TrackerParams {
                 return Err((k.into(), format!("must be in [0, 1], got {v}")));
             }
         }
-        for (k, v) in [("p_detect", self.p_detect), ("p_detect_min", self.p_detect_min)] {
+        for (k, v) in [
+            ("p_detect", self.p_detect),
+            ("p_detect_min", self.p_detect_min),
+            ("shape_jump_prob", self.shape_jump_prob),
+        ] {
             if !(v > 0.0 && v < 1.0) {
-                return Err((k.into(), format!("must be strictly between 0 and 1, got {v}")));
+                return Err((
+                    k.into(),
+                    format!("must be strictly between 0 and 1, got {v}"),
+                ));
             }
         }
         if self.birth_min_cameras == 0 {

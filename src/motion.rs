@@ -18,6 +18,11 @@ pub struct MotionNoise {
     pub shape: f64,
     /// Acceleration std of each keypoint, all axes (m/s^2).
     pub accel_keypoint: f64,
+    /// Time constant (s) with which the centre velocity reverts to zero
+    /// (Ornstein-Uhlenbeck); 0 keeps it constant. Active tracks are updated
+    /// every frame and barely notice; a lost track stops instead of walking
+    /// off at its last speed, so its person can be found where it was lost.
+    pub velocity_decay: f64,
 }
 
 /// Precomputed transition and noise for one time step `dt`.
@@ -35,9 +40,16 @@ impl MotionModel {
         let mut f_kin = KinMatrix::identity();
         let mut q_kin = KinMatrix::zeros();
         let axis_accel = [noise.accel_xy, noise.accel_xy, noise.accel_z];
+        let (f_pv, f_vv) = if noise.velocity_decay > 0.0 {
+            let decay = (-dt / noise.velocity_decay).exp();
+            (noise.velocity_decay * (1.0 - decay), decay)
+        } else {
+            (dt, 1.0)
+        };
         for (axis, &s) in axis_accel.iter().enumerate() {
             let (p, v) = (CENTRE + axis, VELOCITY + axis);
-            f_kin[(p, v)] = dt;
+            f_kin[(p, v)] = f_pv;
+            f_kin[(v, v)] = f_vv;
             add_white_accel(&mut q_kin, p, v, s, dt);
             q_kin[(SHAPE + axis, SHAPE + axis)] = noise.shape * noise.shape * dt;
         }
@@ -68,6 +80,19 @@ impl MotionModel {
     }
 }
 
+/// The kinematic Gaussian under the shape-change mode: the log half-axes get
+/// `std` more spread, and the centre height the matching spread, since a
+/// person who falls or crouches lowers the centre along with the head.
+pub fn shape_jump(g: &Gaussian<KIN_DIM>, std: f64) -> Gaussian<KIN_DIM> {
+    let mut out = g.clone();
+    let half_z = g.mean[SHAPE + 2].exp();
+    for axis in 0..3 {
+        out.cov[(SHAPE + axis, SHAPE + axis)] += std * std;
+    }
+    out.cov[(CENTRE + 2, CENTRE + 2)] += (std * half_z).powi(2);
+    out
+}
+
 /// Adds the white-acceleration noise of one axis (position index `p`,
 /// velocity index `v`) to `q`.
 fn add_white_accel<const N: usize>(
@@ -95,6 +120,7 @@ mod tests {
             accel_z: 0.1,
             shape: 0.2,
             accel_keypoint: 3.0,
+            velocity_decay: 0.0,
         }
     }
 
@@ -114,6 +140,27 @@ mod tests {
         // Uncertainty grows, and stays symmetric.
         assert!(g.cov[(CENTRE, CENTRE)] > 0.01);
         assert!((g.cov - g.cov.transpose()).abs().max() < 1e-15);
+    }
+
+    #[test]
+    fn decaying_velocity_stops_a_lost_track() {
+        let n = MotionNoise {
+            velocity_decay: 1.0,
+            ..noise()
+        };
+        let m = MotionModel::new(&n, 0.1);
+        let mut mean = KinVector::zeros();
+        mean[VELOCITY] = 1.0;
+        let mut g = Gaussian {
+            mean,
+            cov: KinMatrix::identity() * 0.01,
+        };
+        for _ in 0..200 {
+            m.predict_kin(&mut g);
+        }
+        // x(inf) = v0 * tau = 1 m, and the velocity has died out.
+        assert!((g.mean[CENTRE] - 1.0).abs() < 1e-6, "{}", g.mean[CENTRE]);
+        assert!(g.mean[VELOCITY].abs() < 1e-6);
     }
 
     #[test]

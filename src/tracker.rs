@@ -1,16 +1,18 @@
 //! The tracker: a pool of tracks and the per-frame step that runs the
 //! pipeline stages in order.
 
-use crate::associate::{associate, box_innovation, candidates, AssocParams, Association, Candidate};
+use crate::associate::{
+    associate, box_innovation, candidates, AssocParams, Association, Candidate,
+};
 use crate::birth::{distinct_cameras, mean_shift, one_per_camera, BirthPoint, BirthPrior};
 use crate::camera::Camera;
 use crate::config::{Area, TrackerParams};
 use crate::frame::{Frame, TrackEstimate};
 use crate::lifecycle::{delete_lost, remove_duplicates};
-use crate::motion::{MotionModel, MotionNoise};
+use crate::motion::{shape_jump, MotionModel, MotionNoise};
 use crate::state::{Track, KIN_DIM, KP_DIM};
 use crate::ukf::{UtParams, Weights};
-use crate::update::{update_box, update_keypoints, KeypointParams};
+use crate::update::{update_box, update_floor_contact, update_keypoints, KeypointParams};
 use nalgebra::Vector2;
 
 /// Counters of everything the run did not treat as an error.
@@ -20,6 +22,12 @@ pub struct Stats {
     pub frames: usize,
     /// Tracks born.
     pub tracks_started: usize,
+    /// Lost (tentative) tracks taken up again by a birth near them.
+    pub tracks_reidentified: usize,
+    /// Tracks deleted after too many missed frames.
+    pub tracks_deleted_lost: usize,
+    /// Tracks deleted as duplicates of an older track.
+    pub tracks_deleted_duplicate: usize,
     /// Detections below the score threshold.
     pub low_score: usize,
     /// Detections whose floor point is outside the area (or above the horizon).
@@ -45,6 +53,7 @@ pub struct Tracker {
     keypoint: KeypointParams,
     prior: BirthPrior,
     tracks: Vec<Track>,
+    max_misses: usize,
     next_id: u64,
     stats: Stats,
 }
@@ -62,6 +71,7 @@ impl Tracker {
             accel_z: params.accel_z,
             shape: params.shape_noise,
             accel_keypoint: params.accel_keypoint,
+            velocity_decay: params.velocity_decay,
         };
         let ut = UtParams {
             alpha: params.ut_alpha,
@@ -83,6 +93,8 @@ impl Tracker {
                 p_detect: params.p_detect,
                 p_detect_min: params.p_detect_min,
                 occlusion: params.occlusion,
+                shape_jump_std: params.shape_jump_std,
+                shape_jump_prob: params.shape_jump_prob,
                 box_std: params.box_std,
             },
             keypoint: KeypointParams {
@@ -97,6 +109,7 @@ impl Tracker {
                 shape_std: params.birth_shape_std,
             },
             tracks: Vec::new(),
+            max_misses: (params.max_missed_seconds * params.fps).round() as usize,
             next_id: 1,
             stats: Stats::default(),
         }
@@ -150,14 +163,21 @@ impl Tracker {
         }
         self.mark_missed(&detected, any_camera_on);
         self.birth(frame.number, &views, &births);
-        delete_lost(&mut self.tracks, self.params.max_misses);
+        let before = self.tracks.len();
+        delete_lost(&mut self.tracks, self.max_misses);
+        let lost = before - self.tracks.len();
         remove_duplicates(&mut self.tracks, self.params.duplicate_iou);
+        self.stats.tracks_deleted_lost += lost;
+        self.stats.tracks_deleted_duplicate += before - lost - self.tracks.len();
         self.estimates()
     }
 
     fn predict(&mut self) {
         for t in &mut self.tracks {
             self.motion.predict_kin(&mut t.kin);
+            if self.params.floor_std > 0.0 {
+                update_floor_contact(t, self.params.floor_std, &self.kin_weights);
+            }
             for kp in &mut t.keypoints {
                 self.motion.predict_keypoint(&mut kp.state);
             }
@@ -185,7 +205,13 @@ impl Tracker {
     /// Associates camera `c`, updates the matched tracks, and records the
     /// unmatched candidates as birth points.
     fn associate(&self, c: usize, cands: &[Candidate]) -> Association {
-        associate(&self.tracks, &self.cameras[c], cands, &self.kin_weights, &self.assoc)
+        associate(
+            &self.tracks,
+            &self.cameras[c],
+            cands,
+            &self.kin_weights,
+            &self.assoc,
+        )
     }
 
     fn correct(
@@ -202,8 +228,13 @@ impl Tracker {
             let cand = &cands[m.candidate];
             // An innovation computed before another camera updated this
             // track is stale: predict the box again from the current state.
-            if detected[m.track] {
-                if let Some(inn) = box_innovation(track, camera, &self.kin_weights, &self.assoc) {
+            if m.shape_jump {
+                track.kin = shape_jump(&track.kin, self.assoc.shape_jump_std);
+            }
+            if detected[m.track] || m.shape_jump {
+                if let Some(inn) =
+                    box_innovation(&track.kin, camera, &self.kin_weights, &self.assoc)
+                {
                     update_box(track, &inn, &cand.z);
                 }
             } else {
@@ -249,38 +280,63 @@ impl Tracker {
             }
             let chosen = one_per_camera(points, &group);
             let centre = chosen.iter().map(|p| p.floor).sum::<Vector2<f64>>() / chosen.len() as f64;
-            if self.near_existing(centre) {
+            if self.near_active(centre) {
                 continue;
             }
-            let mut track = Track {
-                id: self.next_id,
-                kin: self.prior.kinematics(centre),
-                keypoints: Vec::new(),
-                born: frame,
-                misses: 0,
-                hits: 1,
-            };
+            let mut kin = self.prior.kinematics(centre);
             for p in &chosen {
                 let camera = &self.cameras[p.camera];
                 let Some(cands) = &views[p.camera] else {
                     continue;
                 };
-                let cand = &cands[p.candidate];
-                if let Some(inn) = box_innovation(&track, camera, &self.kin_weights, &self.assoc) {
-                    update_box(&mut track, &inn, &cand.z);
+                if let Some(inn) = box_innovation(&kin, camera, &self.kin_weights, &self.assoc) {
+                    crate::ukf::ukf_update(&mut kin, &inn, &cands[p.candidate].z);
                 }
             }
+            // A person appearing where a track was recently lost is that
+            // person again: re-identify instead of starting a new identity.
+            if let Some(lost) = self.lost_near(centre) {
+                let t = &mut self.tracks[lost];
+                t.kin = kin;
+                t.misses = 0;
+                t.hits += 1;
+                self.stats.tracks_reidentified += 1;
+                continue;
+            }
+            self.tracks.push(Track {
+                id: self.next_id,
+                kin,
+                keypoints: Vec::new(),
+                born: frame,
+                misses: 0,
+                hits: 1,
+            });
             self.next_id += 1;
             self.stats.tracks_started += 1;
-            self.tracks.push(track);
         }
     }
 
-    fn near_existing(&self, floor: Vector2<f64>) -> bool {
-        self.tracks.iter().any(|t| {
-            let c = t.kin.centre();
-            (Vector2::new(c.x, c.y) - floor).norm() < self.params.birth_exclusion
-        })
+    fn floor_distance(t: &Track, floor: Vector2<f64>) -> f64 {
+        let c = t.kin.centre();
+        (Vector2::new(c.x, c.y) - floor).norm()
+    }
+
+    fn near_active(&self, floor: Vector2<f64>) -> bool {
+        self.tracks
+            .iter()
+            .any(|t| t.is_active() && Self::floor_distance(t, floor) < self.params.birth_exclusion)
+    }
+
+    /// The closest tentative track within the re-identification radius.
+    fn lost_near(&self, floor: Vector2<f64>) -> Option<usize> {
+        self.tracks
+            .iter()
+            .enumerate()
+            .filter(|(_, t)| !t.is_active())
+            .map(|(i, t)| (i, Self::floor_distance(t, floor)))
+            .filter(|&(_, d)| d < self.params.reid_radius)
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(i, _)| i)
     }
 
     fn estimates(&self) -> Vec<TrackEstimate> {

@@ -5,7 +5,7 @@ use crate::associate::BoxInnovation;
 use crate::camera::Camera;
 use crate::frame::Detection;
 use crate::measurement::{project_keypoint, BoxVector};
-use crate::state::{Keypoint, Track};
+use crate::state::{Keypoint, KinVector, Track, CENTRE, SHAPE};
 use crate::ukf::{ukf_update, unscented_innovation, Weights};
 use nalgebra::{Matrix2, Vector2};
 
@@ -67,4 +67,17 @@ pub fn update_keypoint(
     ukf_update(&mut kp.state, &inn, &z);
     kp.observed = true;
     true
+}
+
+/// Pseudo-measurement "the person touches the floor": the ellipsoid's
+/// bottom `z - a_z` is observed as 0 with std `std` (metres). Without it
+/// nothing ties the centre height to the half-height, and a person who falls
+/// or crouches drifts below the floor instead of shrinking. A jump is a
+/// short excursion well inside a few `std`.
+pub fn update_floor_contact(track: &mut Track, std: f64, weights: &Weights) {
+    let r = nalgebra::Matrix1::new(std * std);
+    let bottom = |x: &KinVector| Some(nalgebra::Vector1::new(x[CENTRE + 2] - x[SHAPE + 2].exp()));
+    if let Some(inn) = unscented_innovation(&track.kin, weights, &r, bottom) {
+        ukf_update(&mut track.kin, &inn, &nalgebra::Vector1::zeros());
+    }
 }
