@@ -8,7 +8,10 @@ use std::path::PathBuf;
 /// 3D trajectories (and 3D poses) out, online.
 ///
 /// Run a sequence with `track --config configs/cmc1.toml` (the same as
-/// `track run --config ...`); score it with `track eval`.
+/// `track run --config ...`); score it with `track eval`. `track demo` tracks
+/// a simulated scene and needs no files at all.
+///
+/// Exit codes: 0 success, 2 bad input or configuration, 1 internal error.
 #[derive(Debug, Parser)]
 #[command(name = "track", version, args_conflicts_with_subcommands = true)]
 pub struct Cli {
@@ -31,6 +34,12 @@ pub enum Command {
     EvalPose(EvalPoseArgs),
     /// Convert a config's detections (any format) to native JSON Lines.
     Convert(ConvertArgs),
+    /// Write a simulated dataset: cameras, detections, ground truth, config.
+    Simulate(SimulateArgs),
+    /// Track a built-in simulated scene and score it (no files needed).
+    Demo(DemoArgs),
+    /// Track native JSON Lines from stdin, one line of tracks per frame to stdout.
+    Stream(StreamArgs),
 }
 
 /// `track run`.
@@ -127,4 +136,116 @@ pub struct ConvertArgs {
     /// Output JSON Lines file (written atomically).
     #[arg(short, long, value_name = "FILE")]
     pub out: PathBuf,
+}
+
+/// Keypoint convention of simulated detections.
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq)]
+pub enum SimKeypointsArg {
+    /// OpenPose BODY_25.
+    Body25,
+    /// COCO-17.
+    Coco17,
+    /// Boxes only.
+    None,
+}
+
+impl SimKeypointsArg {
+    /// The name used in config files.
+    pub fn name(self) -> &'static str {
+        match self {
+            SimKeypointsArg::Body25 => "body25",
+            SimKeypointsArg::Coco17 => "coco17",
+            SimKeypointsArg::None => "none",
+        }
+    }
+}
+
+/// `track simulate`.
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    /// Calibration file to simulate (`P`, or `K`, `R`, `t`).
+    #[arg(
+        long,
+        value_name = "FILE",
+        required_unless_present = "ring",
+        conflicts_with = "ring"
+    )]
+    pub cameras: Option<PathBuf>,
+    /// Instead of a calibration: N virtual 1920x1080 cameras on a ring around the area.
+    #[arg(long, value_name = "N")]
+    pub ring: Option<usize>,
+    /// Where people walk, metres: `WxD` from the origin (e.g. `30x30`) or
+    /// `X0,X1,Y0,Y1` (only with --cameras).
+    #[arg(long, value_name = "AREA", default_value = "6x6")]
+    pub area: String,
+    /// Number of people, all present for the whole sequence.
+    #[arg(long, value_name = "N")]
+    pub people: usize,
+    /// Number of frames.
+    #[arg(long, value_name = "T")]
+    pub frames: usize,
+    /// Random seed: the dataset is a pure function of it and the other flags.
+    #[arg(long, value_name = "S")]
+    pub seed: u64,
+    /// Output folder (created if needed).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Probability that a visible person is not detected.
+    #[arg(long, value_name = "P", default_value_t = 0.1)]
+    pub miss: f64,
+    /// Mean false boxes per camera and frame (Poisson).
+    #[arg(long, value_name = "RATE", default_value_t = 0.5)]
+    pub false_positives: f64,
+    /// Std of each box edge in pixels.
+    #[arg(long, value_name = "PX", default_value_t = 4.0)]
+    pub box_noise: f64,
+    /// Std of each keypoint coordinate in pixels.
+    #[arg(long, value_name = "PX", default_value_t = 3.0)]
+    pub keypoint_noise: f64,
+    /// Frames per second (also written to the dataset's config).
+    #[arg(long, value_name = "FPS", default_value_t = 25.0)]
+    pub fps: f64,
+    /// Switch a camera off for a frame range: `NAME:FROM-TO`, inclusive
+    /// (repeatable; ring cameras are named sim1, sim2, ...).
+    #[arg(long, value_name = "NAME:FROM-TO")]
+    pub camera_off: Vec<String>,
+    /// Keypoint convention of the detections.
+    #[arg(long, value_enum, default_value = "none")]
+    pub keypoints: SimKeypointsArg,
+}
+
+/// `track demo`.
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    /// Print a machine-readable summary with the scores (one JSON object).
+    #[arg(long)]
+    pub json: bool,
+    /// No progress line and no summary on stderr.
+    #[arg(short, long)]
+    pub quiet: bool,
+    /// Override a value of the built-in config (`configs/demo.toml`):
+    /// `--set simulation.people=10` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Write the tracks CSV to this file.
+    #[arg(long, value_name = "FILE")]
+    pub tracks: Option<PathBuf>,
+    /// Write the poses CSV to this file.
+    #[arg(long, value_name = "FILE")]
+    pub poses: Option<PathBuf>,
+}
+
+/// `track stream`.
+#[derive(Debug, Args)]
+pub struct StreamArgs {
+    /// Config with the cameras and tracker parameters; its detection files
+    /// and outputs are not used (stdin and stdout are).
+    #[arg(short, long, value_name = "FILE")]
+    pub config: PathBuf,
+    /// Override a config value: `--set tracker.tau_c=10` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// No summary line on stderr.
+    #[arg(short, long)]
+    pub quiet: bool,
 }

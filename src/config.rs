@@ -12,10 +12,18 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Config {
-    /// Calibration.
+    /// Calibration. Required unless `[simulation]` is given (which then
+    /// uses a ring of virtual cameras when `file` is left out).
+    #[serde(default)]
     pub cameras: CamerasConfig,
-    /// Detection sources.
+    /// Detection sources. `format` and `paths` are required unless
+    /// `[simulation]` is given, which generates the detections in memory.
+    #[serde(default)]
     pub detections: DetectionsConfig,
+    /// Simulated input: the scene simulator replaces the detection files and
+    /// supplies the ground truth that the run is scored against.
+    #[serde(default)]
+    pub simulation: Option<SimulationConfig>,
     /// Output files.
     #[serde(default)]
     pub output: OutputConfig,
@@ -38,10 +46,12 @@ pub struct Config {
 }
 
 /// `[cameras]`: the calibration file.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct CamerasConfig {
-    /// JSON with a `cameras` array (`P`, or `K`, `R`, `t`).
+    /// JSON with a `cameras` array (`P`, or `K`, `R`, `t`). Empty when not
+    /// given (allowed only with `[simulation]`).
+    #[serde(default)]
     pub file: PathBuf,
 }
 
@@ -50,9 +60,12 @@ pub struct CamerasConfig {
 #[serde(deny_unknown_fields)]
 pub struct DetectionsConfig {
     /// `motchallenge` (one file per camera), `openpose` (one folder per
-    /// camera) or `jsonl` (one file for all cameras).
+    /// camera) or `jsonl` (one file for all cameras). Empty when not given
+    /// (allowed only with `[simulation]`).
+    #[serde(default)]
     pub format: String,
     /// Files or folders, one per camera in calibration order (`jsonl`: one).
+    #[serde(default)]
     pub paths: Vec<PathBuf>,
     /// Detections scoring below this are dropped. Default 0.5: FairMOT's
     /// low-score boxes on CMC are mostly duplicates and background.
@@ -65,6 +78,121 @@ pub struct DetectionsConfig {
     /// OpenPose: people with fewer found keypoints are dropped. Default 5.
     #[serde(default = "default_min_keypoints")]
     pub min_keypoints: usize,
+}
+
+impl Default for DetectionsConfig {
+    /// No source, and the documented defaults of the filters.
+    fn default() -> Self {
+        DetectionsConfig {
+            format: String::new(),
+            paths: Vec::new(),
+            min_score: default_min_score(),
+            keypoints: KeypointSpec::default(),
+            min_keypoints: default_min_keypoints(),
+        }
+    }
+}
+
+/// `[simulation]`: track a simulated scene instead of detection files, and
+/// score the result against the simulator's ground truth. The frame rate is
+/// `tracker.fps`, camera outages are `[[camera_off]]`, and the cameras are
+/// `[cameras] file` when given, else a ring of `ring` virtual cameras.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimulationConfig {
+    /// People in the scene, all present for the whole sequence. Default 6.
+    pub people: usize,
+    /// Frames to simulate (at least 1). Default 300 (12 s at 25 fps).
+    pub frames: usize,
+    /// Random seed: the scene is a pure function of it. Default 1.
+    pub seed: u64,
+    /// Number of ring cameras around the area (when `[cameras] file` is not
+    /// given). Default 4.
+    pub ring: Option<usize>,
+    /// Where people walk, metres: `[width, depth]` from the origin, or
+    /// `[x0, x1, y0, y1]` (only with a calibration file: the ring surrounds
+    /// `[0, width] x [0, depth]`). Default `[8, 8]`.
+    pub area: Vec<f64>,
+    /// Keypoint convention of the detections: `body25`, `coco17` or `none`
+    /// (boxes only). Default `none`.
+    pub keypoints: String,
+    /// Probability that a visible person is not detected. Default 0.1.
+    pub miss: f64,
+    /// Mean false boxes per camera and frame (Poisson). Default 0.5.
+    pub false_positives: f64,
+    /// Std of each box edge in pixels. Default 4.
+    pub box_noise: f64,
+    /// Std of each keypoint coordinate in pixels. Default 3.
+    pub keypoint_noise: f64,
+}
+
+impl Default for SimulationConfig {
+    fn default() -> Self {
+        SimulationConfig {
+            people: 6,
+            frames: 300,
+            seed: 1,
+            ring: None,
+            area: vec![8.0, 8.0],
+            keypoints: "none".into(),
+            miss: 0.1,
+            false_positives: 0.5,
+            box_noise: 4.0,
+            keypoint_noise: 3.0,
+        }
+    }
+}
+
+impl SimulationConfig {
+    /// Ring cameras used when no calibration file is given.
+    pub const DEFAULT_RING: usize = 4;
+
+    /// The walking area as `[x0, x1, y0, y1]`.
+    pub fn floor_area(&self) -> [f64; 4] {
+        match self.area[..] {
+            [w, d] => [0.0, w, 0.0, d],
+            [x0, x1, y0, y1] => [x0, x1, y0, y1],
+            _ => [f64::NAN; 4],
+        }
+    }
+
+    /// Range checks; on failure, the key (without `simulation.`) and the reason.
+    pub fn validate(&self) -> std::result::Result<(), (String, String)> {
+        let fail = |k: &str, m: &str| Err((k.to_string(), m.to_string()));
+        if self.frames == 0 {
+            return fail("frames", "must be at least 1");
+        }
+        if self.ring == Some(0) {
+            return fail("ring", "must be at least 1");
+        }
+        if !matches!(self.area.len(), 2 | 4) {
+            return fail(
+                "area",
+                "must be [width, depth] or [x0, x1, y0, y1] in metres",
+            );
+        }
+        let [x0, x1, y0, y1] = self.floor_area();
+        if ![x0, x1, y0, y1].iter().all(|v| v.is_finite()) || x1 <= x0 || y1 <= y0 {
+            return fail("area", "must be a non-empty rectangle of finite numbers");
+        }
+        if !["body25", "coco17", "none"].contains(&self.keypoints.as_str()) {
+            return fail("keypoints", "must be \"body25\", \"coco17\" or \"none\"");
+        }
+        if !(0.0..=1.0).contains(&self.miss) {
+            return fail("miss", "must be a probability in [0, 1]");
+        }
+        let non_negative = [
+            ("false_positives", self.false_positives),
+            ("box_noise", self.box_noise),
+            ("keypoint_noise", self.keypoint_noise),
+        ];
+        for (k, v) in non_negative {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err((k.into(), format!("must be >= 0, got {v}")));
+            }
+        }
+        Ok(())
+    }
 }
 
 /// The keypoint convention of the input.
@@ -283,7 +411,8 @@ impl Config {
     fn resolve_paths(&mut self) {
         let base = self.base.clone();
         let resolve = |p: &mut PathBuf| {
-            if p.is_relative() {
+            // An empty path means "not given" and must stay empty.
+            if p.is_relative() && !p.as_os_str().is_empty() {
                 *p = base.join(&*p);
             }
         };
@@ -300,14 +429,30 @@ impl Config {
     /// Checks every value once, naming the key that is wrong.
     pub fn validate(&self) -> Result<()> {
         let err = |key: &str, msg: &str| Err(Error::config(&self.source, key, msg));
-        if !["motchallenge", "openpose", "jsonl"].contains(&self.detections.format.as_str()) {
-            return err(
-                "detections.format",
-                "must be one of \"motchallenge\", \"openpose\", \"jsonl\"",
-            );
-        }
-        if self.detections.paths.is_empty() {
-            return err("detections.paths", "lists no file");
+        if let Some(sim) = &self.simulation {
+            self.validate_simulated(sim)?;
+        } else {
+            if self.cameras.file.as_os_str().is_empty() {
+                return err(
+                    "cameras.file",
+                    "missing: name the calibration file (only a config with [simulation] may leave it out)",
+                );
+            }
+            if self.detections.format.is_empty() {
+                return err(
+                    "detections.format",
+                    "missing: give \"motchallenge\", \"openpose\" or \"jsonl\" (only a config with [simulation] may leave it out)",
+                );
+            }
+            if !["motchallenge", "openpose", "jsonl"].contains(&self.detections.format.as_str()) {
+                return err(
+                    "detections.format",
+                    "must be one of \"motchallenge\", \"openpose\", \"jsonl\"",
+                );
+            }
+            if self.detections.paths.is_empty() {
+                return err("detections.paths", "lists no file");
+            }
         }
         if !(0.0..=1.0).contains(&self.detections.min_score) {
             return err("detections.min_score", "must be in [0, 1]");
@@ -331,6 +476,42 @@ impl Config {
         self.tracker
             .validate()
             .or_else(|(k, m)| err(&format!("tracker.{k}"), &m))
+    }
+}
+
+impl Config {
+    /// With `[simulation]`, the simulator is the only detection source: a
+    /// file source as well would be silently ignored, so it is an error.
+    fn validate_simulated(&self, sim: &SimulationConfig) -> Result<()> {
+        let err = |key: &str, msg: &str| Err(Error::config(&self.source, key, msg));
+        let replaced = "conflicts with [simulation], which generates the detections: remove it";
+        if !self.detections.format.is_empty() {
+            return err("detections.format", replaced);
+        }
+        if !self.detections.paths.is_empty() {
+            return err("detections.paths", replaced);
+        }
+        if self.detections.keypoints != KeypointSpec::None {
+            return err(
+                "detections.keypoints",
+                "conflicts with [simulation]: set simulation.keypoints instead",
+            );
+        }
+        let has_file = !self.cameras.file.as_os_str().is_empty();
+        if has_file && sim.ring.is_some() {
+            return err(
+                "simulation.ring",
+                "conflicts with [cameras] file: give one or the other",
+            );
+        }
+        if !has_file && sim.area.len() != 2 {
+            return err(
+                "simulation.area",
+                "ring cameras surround [0, width] x [0, depth]: give area = [width, depth]",
+            );
+        }
+        sim.validate()
+            .or_else(|(k, m)| err(&format!("simulation.{k}"), &m))
     }
 }
 

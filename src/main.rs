@@ -25,6 +25,9 @@ fn dispatch(cli: Cli) -> track::Result<()> {
         Some(Command::Eval(args)) => commands::eval(&args),
         Some(Command::EvalPose(args)) => commands::eval_pose(&args),
         Some(Command::Convert(args)) => commands::convert(&args),
+        Some(Command::Simulate(args)) => commands::simulate(&args),
+        Some(Command::Demo(args)) => commands::demo(&args),
+        Some(Command::Stream(args)) => commands::stream(&args),
     }
 }
 

@@ -1,14 +1,16 @@
 //! The batch driver: config in, tracker over every frame, outputs written
 //! atomically, summary out. Timing covers the per-frame tracker step only.
 
-use crate::config::Config;
+use crate::camera::Camera;
+use crate::config::{Config, KeypointSpec};
 use crate::error::{Error, Result};
-use crate::frame::Frame;
+use crate::frame::{Frame, TrackEstimate};
 use crate::io::{self, DetectionFormat, PoseCsvWriter, ReadOptions, TrackCsvWriter};
+use crate::skeleton::Skeleton;
 use crate::tracker::{Stats, Tracker};
 use std::collections::BTreeSet;
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 /// Machine-readable summary of a run.
@@ -61,7 +63,7 @@ pub fn read_options(cfg: &Config) -> ReadOptions {
 }
 
 /// Camera-off schedule as (camera index, from, to); unknown names are errors.
-fn camera_off_schedule(cfg: &Config, cameras: &[crate::Camera]) -> Result<Vec<(usize, i64, i64)>> {
+pub fn camera_off_schedule(cfg: &Config, cameras: &[Camera]) -> Result<Vec<(usize, i64, i64)>> {
     cfg.camera_off
         .iter()
         .enumerate()
@@ -97,13 +99,79 @@ pub fn apply_camera_off(frame: &mut Frame, schedule: &[(usize, i64, i64)]) {
     }
 }
 
-/// Runs the whole sequence of `cfg`.
+/// Runs the whole sequence of `cfg`: its detection files, or with
+/// `[simulation]` the simulated scene (see [`crate::demo::run`] for the
+/// scores as well).
 pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunSummary> {
-    let start = Instant::now();
+    if cfg.simulation.is_some() {
+        return crate::demo::run(cfg, opts).map(|d| d.run);
+    }
     let cameras = io::load_cameras(&cfg.cameras.file)?;
-    let schedule = camera_off_schedule(cfg, &cameras)?;
     let format = detection_format(cfg)?;
     let frames = io::open_detections(format, &cfg.detections.paths, &cameras, &read_options(cfg))?;
+    let source = cfg.detections.paths[0].clone();
+    track_frames(cfg, cameras, frames, &source, opts, |_, _| {})
+}
+
+/// Number of keypoints per detection that the config's convention implies;
+/// `None` when it does not say (boxes only, or no convention given).
+pub fn expected_keypoints(spec: &KeypointSpec) -> Option<usize> {
+    match spec {
+        KeypointSpec::Named(n) => Skeleton::by_name(n).map(|s| s.count()),
+        KeypointSpec::Count(n) => Some(*n),
+        KeypointSpec::None => None,
+    }
+}
+
+/// Rejects a detection whose keypoint count contradicts
+/// `detections.keypoints`: the readers only check that the count is
+/// consistent, not that it is the convention the config promises.
+pub fn check_keypoints(
+    frame: &Frame,
+    expected: Option<usize>,
+    cameras: &[Camera],
+    source: &Path,
+) -> Result<()> {
+    let Some(k) = expected else { return Ok(()) };
+    for (cam, view) in cameras.iter().zip(&frame.views) {
+        let Some(dets) = view else { continue };
+        // Boxes without keypoints are allowed: a pose detector may fail on
+        // a person it still boxes.
+        if let Some(j) = dets
+            .iter()
+            .position(|d| !d.keypoints.is_empty() && d.keypoints.len() != k)
+        {
+            return Err(Error::input(
+                source,
+                None,
+                format!(
+                    "frame {}, camera `{}`, detection {j}: {} keypoints, but \
+                     detections.keypoints promises {k}",
+                    frame.number,
+                    cam.name,
+                    dets[j].keypoints.len()
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The batch loop shared by file and simulated input: tracks every frame of
+/// `frames`, streams the estimates to the `[output]` files (committed only
+/// once the whole sequence went through) and to `each(frame, tracks)`.
+/// `source` names the input in errors about the sequence as a whole.
+pub fn track_frames(
+    cfg: &Config,
+    cameras: Vec<Camera>,
+    frames: impl Iterator<Item = Result<Frame>>,
+    source: &Path,
+    opts: &RunOptions,
+    mut each: impl FnMut(i64, &[TrackEstimate]),
+) -> Result<RunSummary> {
+    let start = Instant::now();
+    let schedule = camera_off_schedule(cfg, &cameras)?;
+    let expected = expected_keypoints(&cfg.detections.keypoints);
     let mut tracks_out = cfg
         .output
         .tracks
@@ -127,6 +195,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunSummary> {
     let (mut rows, mut busy) = (0usize, Duration::ZERO);
     for frame in frames {
         let mut frame = frame?;
+        check_keypoints(&frame, expected, tracker.cameras(), source)?;
         apply_camera_off(&mut frame, &schedule);
         let t0 = Instant::now();
         let estimates = tracker.step(&frame);
@@ -139,16 +208,13 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunSummary> {
         if let Some(w) = poses_out.as_mut() {
             w.write_frame(frame.number, &estimates)?;
         }
+        each(frame.number, &estimates);
         progress.tick(tracker.stats().frames);
     }
     progress.finish();
     let stats = tracker.stats().clone();
     if stats.frames == 0 {
-        return Err(Error::input(
-            &cfg.detections.paths[0],
-            None,
-            "the sequence has no frames",
-        ));
+        return Err(Error::input(source, None, "the sequence has no frames"));
     }
     // Commit only after the whole sequence went through: a failed run leaves
     // no half-written file and never replaces a good one.
@@ -219,12 +285,21 @@ impl Progress {
     }
 }
 
-/// Converts the detections of `cfg` (any format) to native JSON Lines at
-/// `out`, written atomically. Returns the number of frames.
-pub fn convert(cfg: &Config, out: &std::path::Path) -> Result<usize> {
-    let cameras = io::load_cameras(&cfg.cameras.file)?;
-    let format = detection_format(cfg)?;
-    let frames = io::open_detections(format, &cfg.detections.paths, &cameras, &read_options(cfg))?;
+/// Converts the detections of `cfg` (any format, or the simulated ones) to
+/// native JSON Lines at `out`, written atomically. Returns the number of
+/// frames.
+pub fn convert(cfg: &Config, out: &Path) -> Result<usize> {
+    let (cameras, frames): (Vec<Camera>, Box<dyn Iterator<Item = Result<Frame>>>) =
+        if cfg.simulation.is_some() {
+            let (cameras, frames) = crate::demo::frames(cfg)?;
+            (cameras, Box::new(frames))
+        } else {
+            let cameras = io::load_cameras(&cfg.cameras.file)?;
+            let format = detection_format(cfg)?;
+            let frames =
+                io::open_detections(format, &cfg.detections.paths, &cameras, &read_options(cfg))?;
+            (cameras, frames)
+        };
     let names = cameras.iter().map(|c| c.name.clone()).collect();
     let mut writer = io::JsonlWriter::create(out, names)?;
     let mut n = 0;

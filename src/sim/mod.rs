@@ -406,16 +406,32 @@ fn write_truth(
     Ok(())
 }
 
-/// The tracker configuration written beside a simulated dataset.
-/// A placeholder until the configuration format settles: it names the
-/// files only and leaves every tracker parameter at its default.
+/// The tracker configuration written beside a simulated dataset: runnable
+/// as is (`track --config DIR/config.toml`), with the frame rate and the
+/// keypoint convention of the simulation and every other tracker parameter
+/// at its default.
 fn config_toml(cfg: &SimConfig) -> String {
     let skeleton = cfg.skeleton.as_ref().map_or("none", |s| s.name.as_str());
+    // Named conventions by name; anything else only has a joint count.
+    let keypoints = match &cfg.skeleton {
+        None => "\"none\"".to_string(),
+        Some(s) if Skeleton::by_name(&s.name).is_some() => format!("\"{}\"", s.name),
+        Some(s) => s.count().to_string(),
+    };
+    let poses = if cfg.skeleton.is_some() {
+        "poses = \"poses.csv\"\n"
+    } else {
+        ""
+    };
+    // `{:?}` keeps a decimal point, so TOML reads a float even for 25.
     format!(
         "# Simulated dataset: seed {}, {} people, {} frames at {} fps, keypoints: {skeleton}\n\
+         # Run:   track --config config.toml\n\
+         # Score: track eval --gt gt_world.txt --tracks tracks.csv\n\n\
          [cameras]\nfile = \"cameras.json\"\n\n\
-         [detections]\nformat = \"jsonl\"\npaths = [\"detections.jsonl\"]\n\n\
-         [output]\ntracks = \"tracks.csv\"\nposes = \"poses.csv\"\n",
-        cfg.seed, cfg.people, cfg.frames, cfg.fps
+         [detections]\nformat = \"jsonl\"\npaths = [\"detections.jsonl\"]\nkeypoints = {keypoints}\n\n\
+         [output]\ntracks = \"tracks.csv\"\n{poses}\n\
+         [tracker]\nfps = {:?}\n",
+        cfg.seed, cfg.people, cfg.frames, cfg.fps, cfg.fps
     )
 }

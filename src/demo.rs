@@ -1,0 +1,166 @@
+//! Tracking a simulated scene and scoring it against the simulator's ground
+//! truth: the self-contained demo (`track demo`, `configs/demo.toml`) and any
+//! config with a `[simulation]` section.
+//!
+//! The simulator replaces the detection files: frames are generated in
+//! memory and fed through the same batch loop as file input
+//! ([`pipeline::track_frames`]), so outputs, camera outages and timing behave
+//! exactly as in a run on recorded data.
+
+use std::path::Path;
+
+use crate::camera::Camera;
+use crate::config::{Config, SimulationConfig};
+use crate::error::{Error, Result};
+use crate::eval::mot::{self, BoxRow, Distance, MotScores};
+use crate::frame::Frame;
+use crate::io;
+use crate::pipeline::{self, RunOptions, RunSummary};
+use crate::sim::{self, SimConfig, Truth};
+use crate::skeleton::Skeleton;
+
+/// The built-in demo config (`configs/demo.toml`), used by `track demo`.
+pub const DEFAULT_CONFIG: &str = include_str!("../configs/demo.toml");
+
+/// Name the built-in config goes by in error messages.
+pub const DEFAULT_CONFIG_NAME: &str = "<built-in demo config>";
+
+/// The built-in demo config with `key=value` overrides applied.
+pub fn default_config(overrides: &[String]) -> Result<Config> {
+    Config::from_toml_with(DEFAULT_CONFIG, Path::new(DEFAULT_CONFIG_NAME), overrides)
+}
+
+/// Result of a simulated run: the run itself and its accuracy.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct DemoSummary {
+    /// The same summary as a run on files.
+    #[serde(flatten)]
+    pub run: RunSummary,
+    /// Distance used for scoring (`giou`).
+    pub distance: Distance,
+    /// Match threshold of the distance.
+    pub threshold: f64,
+    /// CLEAR MOT, IDF1 and OSPA(2) against the simulator's ground truth.
+    pub scores: MotScores,
+}
+
+/// The cameras of `cfg`: its calibration file if it names one, else (with
+/// `[simulation]`) the simulator's ring.
+pub fn cameras(cfg: &Config) -> Result<Vec<Camera>> {
+    match &cfg.simulation {
+        Some(s) if cfg.cameras.file.as_os_str().is_empty() => {
+            let [x0, x1, y0, y1] = s.floor_area();
+            let ring = s.ring.unwrap_or(SimulationConfig::DEFAULT_RING);
+            Ok(sim::ring_cameras(ring, x1 - x0, y1 - y0))
+        }
+        _ => io::load_cameras(&cfg.cameras.file),
+    }
+}
+
+/// The simulator's settings for `sim` at `fps` frames per second. Outages
+/// are not included: the batch loop applies `[[camera_off]]` to any input.
+pub fn sim_config(sim: &SimulationConfig, fps: f64) -> SimConfig {
+    SimConfig {
+        people: sim.people,
+        frames: sim.frames,
+        seed: sim.seed,
+        fps,
+        miss: sim.miss,
+        false_positives: sim.false_positives,
+        box_noise: sim.box_noise,
+        keypoint_noise: sim.keypoint_noise,
+        skeleton: Skeleton::by_name(&sim.keypoints),
+        area: sim.floor_area(),
+        camera_off: Vec::new(),
+    }
+}
+
+/// The simulation of `cfg`, or a config error if it has no `[simulation]`.
+fn simulation_of(cfg: &Config) -> Result<(&SimulationConfig, SimConfig)> {
+    let s = cfg.simulation.as_ref().ok_or_else(|| {
+        Error::config(
+            &cfg.source,
+            "simulation",
+            "missing: this needs a [simulation] section",
+        )
+    })?;
+    let sc = sim_config(s, cfg.tracker.fps);
+    // Config validation covers these ranges; checking again keeps the
+    // simulator's panic on invalid settings unreachable from user input.
+    sc.validate()
+        .map_err(|(k, m)| Error::config(&cfg.source, format!("simulation.{k}"), m))?;
+    Ok((s, sc))
+}
+
+/// The simulated frames of `cfg` (detections only), with their cameras.
+pub fn frames(cfg: &Config) -> Result<(Vec<Camera>, impl Iterator<Item = Result<Frame>>)> {
+    let (_, sc) = simulation_of(cfg)?;
+    let cams = cameras(cfg)?;
+    let sim = sim::simulate(&cams, &sc);
+    Ok((cams, sim.map(|sf| Ok(sf.frame))))
+}
+
+fn truth_row(frame: i64, t: &Truth) -> BoxRow {
+    BoxRow {
+        frame,
+        id: t.id,
+        centre: t.centre,
+        half: t.half,
+    }
+}
+
+/// Tracks the simulated scene of `cfg` (which must have `[simulation]`),
+/// writes its `[output]` files if any, and scores the tracks against the
+/// ground truth with `0.5 * (1 - GIoU)` at threshold 0.5.
+pub fn run(cfg: &Config, opts: &RunOptions) -> Result<DemoSummary> {
+    let (_, sc) = simulation_of(cfg)?;
+    let cams = cameras(cfg)?;
+    let mut gt = Vec::new();
+    let mut est = Vec::new();
+    let frames = sim::simulate(&cams, &sc).map(|sf| {
+        let n = sf.frame.number;
+        gt.extend(sf.truth.iter().map(|t| truth_row(n, t)));
+        Ok(sf.frame)
+    });
+    let run = pipeline::track_frames(cfg, cams.clone(), frames, &cfg.source, opts, |n, tracks| {
+        est.extend(tracks.iter().map(|e| BoxRow {
+            frame: n,
+            id: e.id,
+            centre: e.centre,
+            half: e.half,
+        }));
+    })?;
+    let distance = Distance::Giou;
+    let threshold = distance.default_threshold();
+    let scores = mot::evaluate(&gt, &est, distance, threshold);
+    Ok(DemoSummary {
+        run,
+        distance,
+        threshold,
+        scores,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn built_in_config_is_valid_and_needs_no_files() {
+        let cfg = default_config(&[]).unwrap();
+        let sim = cfg.simulation.as_ref().unwrap();
+        assert!(cfg.cameras.file.as_os_str().is_empty());
+        assert!(cfg.detections.paths.is_empty());
+        assert_eq!(cameras(&cfg).unwrap().len(), sim.ring.unwrap());
+    }
+
+    #[test]
+    fn short_demo_tracks_people_well() {
+        let over = ["simulation.frames=60".to_string()];
+        let cfg = default_config(&over).unwrap();
+        let s = run(&cfg, &RunOptions::default()).unwrap();
+        assert_eq!(s.run.frames, 60);
+        assert_eq!(s.scores.gt_ids, 6);
+        assert!(s.scores.mota > 50.0, "{:?}", s.scores);
+    }
+}
