@@ -1,0 +1,640 @@
+//! The `track` binary end to end: the error policy (every bad-input class
+//! exits 2 with a message naming the file and place, never panics, and
+//! leaves no output file behind), help, good runs, simulate, demo, and
+//! stream against batch.
+//!
+//! Inputs are written into fresh temp folders; the small simulated datasets
+//! keep every test well under a second.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use track::sim::{ring_cameras, write_dataset, SimConfig};
+use track::skeleton::Skeleton;
+
+const BIN: &str = env!("CARGO_BIN_EXE_track");
+
+static COUNTER: AtomicUsize = AtomicUsize::new(0);
+
+/// A temp folder, removed when the test passes and kept for inspection when
+/// it fails.
+struct Scratch(PathBuf);
+
+impl std::ops::Deref for Scratch {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        if !std::thread::panicking() {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+}
+
+/// A fresh empty folder under the system temp folder.
+fn temp_dir(tag: &str) -> Scratch {
+    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+    let dir = std::env::temp_dir().join(format!("track-cli-{}-{tag}-{n}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    Scratch(dir)
+}
+
+fn track(args: &[&str]) -> Output {
+    Command::new(BIN).args(args).output().unwrap()
+}
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+/// A small simulated dataset (4 ring cameras `sim1`..`sim4`) in a fresh folder.
+fn dataset(tag: &str, skeleton: Option<Skeleton>) -> Scratch {
+    let dir = temp_dir(tag);
+    let cfg = SimConfig {
+        people: 3,
+        frames: 60,
+        seed: 5,
+        skeleton,
+        ..SimConfig::default()
+    };
+    write_dataset(&ring_cameras(4, 6.0, 6.0), &cfg, &dir).unwrap();
+    dir
+}
+
+/// Writes `name` in `dir` and returns its path.
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let path = dir.join(name);
+    if let Some(p) = path.parent() {
+        std::fs::create_dir_all(p).unwrap();
+    }
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// A config in `dir` reading `detections` (TOML lines of `[detections]`)
+/// with calibration `cameras`, writing `tracks.csv`, plus `extra` TOML.
+fn config(dir: &Path, cameras: &str, detections: &str, extra: &str) -> PathBuf {
+    write(
+        dir,
+        "config.toml",
+        &format!(
+            "[cameras]\nfile = \"{cameras}\"\n\n[detections]\n{detections}\n\n\
+             [output]\ntracks = \"tracks.csv\"\n{extra}"
+        ),
+    )
+}
+
+/// Files in `dir` whose name mentions `tracks` (the target or a temp file).
+fn track_files(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains("tracks"))
+        .collect()
+}
+
+/// Runs `track --config cfg` and checks the error policy: exit 2, no panic,
+/// every `needles` in the message, no tracks file (nor temp file) left.
+fn fails_cleanly(cfg: &Path, needles: &[&str]) -> String {
+    let out = track(&["--config", cfg.to_str().unwrap(), "-q"]);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    for n in needles {
+        assert!(err.contains(n), "`{n}` not in: {err}");
+    }
+    let dir = cfg.parent().unwrap();
+    assert!(track_files(dir).is_empty(), "{:?}", track_files(dir));
+    err
+}
+
+/// Native lines of the dataset in `dir`, to be edited into broken inputs.
+fn jsonl_lines(dir: &Path) -> Vec<String> {
+    std::fs::read_to_string(dir.join("detections.jsonl"))
+        .unwrap()
+        .lines()
+        .map(String::from)
+        .collect()
+}
+
+const JSONL: &str = "format = \"jsonl\"\npaths = [\"in.jsonl\"]";
+
+// ---- bad input: calibration ----
+
+#[test]
+fn malformed_camera_json() {
+    let dir = dataset("cam-json", None);
+    write(
+        &dir,
+        "bad_cams.json",
+        "{\"cameras\": [\n{\"name\": \"a\",\n",
+    );
+    let cfg = config(
+        &dir,
+        "bad_cams.json",
+        "format = \"jsonl\"\npaths = [\"detections.jsonl\"]",
+        "",
+    );
+    fails_cleanly(&cfg, &["bad_cams.json:3"]);
+}
+
+#[test]
+fn camera_with_singular_projection() {
+    let dir = dataset("cam-singular", None);
+    let p = "[[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 0, 1]]";
+    write(
+        &dir,
+        "bad_cams.json",
+        &format!(r#"{{"cameras": [{{"name": "Flat", "width": 640, "height": 480, "P": {p}}}]}}"#),
+    );
+    let cfg = config(
+        &dir,
+        "bad_cams.json",
+        "format = \"jsonl\"\npaths = [\"detections.jsonl\"]",
+        "",
+    );
+    fails_cleanly(&cfg, &["bad_cams.json", "`Flat`", "singular"]);
+}
+
+#[test]
+fn camera_missing_required_field() {
+    let dir = dataset("cam-missing", None);
+    let p = "[[1000, 0, 320, 0], [0, 1000, 240, 0], [0, 0, 1, 5]]";
+    write(
+        &dir,
+        "bad_cams.json",
+        &format!(r#"{{"cameras": [{{"name": "A", "width": 640, "P": {p}}}]}}"#),
+    );
+    let cfg = config(
+        &dir,
+        "bad_cams.json",
+        "format = \"jsonl\"\npaths = [\"detections.jsonl\"]",
+        "",
+    );
+    fails_cleanly(&cfg, &["bad_cams.json", "height"]);
+}
+
+#[test]
+fn config_missing_required_key() {
+    let dir = temp_dir("cfg-missing");
+    let cfg = write(
+        &dir,
+        "config.toml",
+        "[detections]\nformat = \"jsonl\"\npaths = [\"in.jsonl\"]\n[output]\ntracks = \"tracks.csv\"\n",
+    );
+    fails_cleanly(&cfg, &["config.toml", "cameras.file"]);
+}
+
+// ---- bad input: detections ----
+
+/// A MOTChallenge config whose camera 3 file has `row` on line 2.
+fn mot_case(tag: &str, row: &str) -> (Scratch, PathBuf) {
+    let dir = dataset(tag, None);
+    let good = "1,-1,100,100,50,120,0.9,-1,-1,-1\n";
+    for c in 1..=4 {
+        let text = if c == 3 {
+            format!("{good}{row}\n")
+        } else {
+            good.to_string()
+        };
+        write(&dir, &format!("Cam_{c}.txt"), &text);
+    }
+    let paths = "paths = [\"Cam_1.txt\", \"Cam_2.txt\", \"Cam_3.txt\", \"Cam_4.txt\"]";
+    let dets = format!("format = \"motchallenge\"\n{paths}");
+    let cfg = config(&dir, "cameras.json", &dets, "");
+    (dir, cfg)
+}
+
+#[test]
+fn mot_row_with_nan() {
+    let (_dir, cfg) = mot_case("mot-nan", "2,-1,NaN,100,50,120,0.9,-1,-1,-1");
+    fails_cleanly(&cfg, &["Cam_3.txt:2", "not finite"]);
+}
+
+#[test]
+fn mot_row_with_negative_width() {
+    let (_dir, cfg) = mot_case("mot-width", "2,-1,100,100,-50,120,0.9,-1,-1,-1");
+    fails_cleanly(&cfg, &["Cam_3.txt:2", "width"]);
+}
+
+/// An OpenPose config over 4 camera folders; camera `sim2` frame 2 is `bad`.
+fn openpose_case(tag: &str, bad: &str) -> (Scratch, PathBuf) {
+    let dir = dataset(tag, None);
+    let person: Vec<String> = (0..25)
+        .map(|j| format!("{}, {}, 0.9", 500 + j % 5 * 10, 300 + j * 10))
+        .collect();
+    let good = format!(
+        r#"{{"people": [{{"pose_keypoints_2d": [{}]}}]}}"#,
+        person.join(", ")
+    );
+    let mut paths = Vec::new();
+    for c in 1..=4 {
+        for f in 1..=3 {
+            let text = if c == 2 && f == 2 { bad } else { &good };
+            write(&dir, &format!("op/Cam{c}/{f:012}_keypoints.json"), text);
+        }
+        paths.push(format!("\"op/Cam{c}\""));
+    }
+    let dets = format!("format = \"openpose\"\npaths = [{}]", paths.join(", "));
+    let cfg = config(&dir, "cameras.json", &dets, "");
+    (dir, cfg)
+}
+
+#[test]
+fn openpose_file_malformed() {
+    let (_dir, cfg) = openpose_case("op-json", "{\"people\": [{\"pose_keypoints_2d\": [1, 2,");
+    fails_cleanly(&cfg, &["Cam2/000000000002_keypoints.json"]);
+}
+
+#[test]
+fn openpose_keypoint_array_of_wrong_length() {
+    let values = vec!["1.0"; 74].join(", ");
+    let bad = format!(r#"{{"people": [{{"pose_keypoints_2d": [{values}]}}]}}"#);
+    let (_dir, cfg) = openpose_case("op-len", &bad);
+    fails_cleanly(&cfg, &["Cam2/000000000002_keypoints.json", "74 values"]);
+}
+
+#[test]
+fn jsonl_with_unknown_camera() {
+    let dir = dataset("jsonl-cam", None);
+    let mut lines = jsonl_lines(&dir);
+    lines[1] = lines[1].replace("\"sim2\"", "\"Cam_9\"");
+    write(&dir, "in.jsonl", &lines.join("\n"));
+    fails_cleanly(
+        &config(&dir, "cameras.json", JSONL, ""),
+        &["in.jsonl:2", "Cam_9"],
+    );
+}
+
+#[test]
+fn jsonl_frames_out_of_order() {
+    let dir = dataset("jsonl-order", None);
+    let mut lines = jsonl_lines(&dir);
+    // Frame 3's first line moved after frame 5's.
+    let moved = lines.remove(8);
+    lines.insert(20, moved);
+    write(&dir, "in.jsonl", &lines.join("\n"));
+    fails_cleanly(
+        &config(&dir, "cameras.json", JSONL, ""),
+        &["in.jsonl:21", "frame 3"],
+    );
+}
+
+#[test]
+fn jsonl_keypoint_count_not_the_configured_convention() {
+    // COCO-17 keypoints in a config that promises BODY_25.
+    let dir = dataset("jsonl-kp", Some(Skeleton::coco17()));
+    std::fs::rename(dir.join("detections.jsonl"), dir.join("in.jsonl")).unwrap();
+    let dets = format!("{JSONL}\nkeypoints = \"body25\"");
+    fails_cleanly(
+        &config(&dir, "cameras.json", &dets, ""),
+        &["in.jsonl", "frame 1", "camera `sim1`", "17 keypoints"],
+    );
+}
+
+#[test]
+fn empty_sequence() {
+    let dir = dataset("empty", None);
+    write(&dir, "in.jsonl", "\n\n");
+    fails_cleanly(
+        &config(&dir, "cameras.json", JSONL, ""),
+        &["in.jsonl", "empty"],
+    );
+}
+
+#[test]
+fn path_that_does_not_exist() {
+    let dir = dataset("missing-path", None);
+    let cfg = config(&dir, "no_such_cameras.json", JSONL, "");
+    fails_cleanly(&cfg, &["no_such_cameras.json"]);
+    let missing = dir.join("no_such_config.toml");
+    let out = track(&["--config", missing.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        stderr(&out).contains("no_such_config.toml"),
+        "{}",
+        stderr(&out)
+    );
+}
+
+// ---- bad input: config values ----
+
+#[test]
+fn unknown_config_key() {
+    let dir = dataset("cfg-typo", None);
+    let cfg = config(
+        &dir,
+        "cameras.json",
+        "format = \"jsonl\"\npaths = [\"detections.jsonl\"]",
+        "\n[tracker]\ntau_cc = 3\n",
+    );
+    fails_cleanly(&cfg, &["config.toml:12", "tau_cc"]);
+}
+
+#[test]
+fn out_of_range_config_value() {
+    let dir = dataset("cfg-range", None);
+    let cfg = config(
+        &dir,
+        "cameras.json",
+        "format = \"jsonl\"\npaths = [\"detections.jsonl\"]",
+        "\n[tracker]\ntau_g = -1\n",
+    );
+    fails_cleanly(&cfg, &["config.toml", "tracker.tau_g"]);
+    let sim = write(&dir, "sim.toml", "[simulation]\nmiss = 1.5\n");
+    let out = track(&["--config", sim.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("simulation.miss"), "{}", stderr(&out));
+}
+
+#[test]
+fn simulation_and_detection_files_conflict() {
+    let dir = temp_dir("sim-conflict");
+    let cfg = write(
+        &dir,
+        "config.toml",
+        "[simulation]\n[detections]\nformat = \"jsonl\"\n[output]\ntracks = \"tracks.csv\"\n",
+    );
+    fails_cleanly(&cfg, &["config.toml", "detections.format", "[simulation]"]);
+}
+
+// ---- help, good runs, atomic outputs ----
+
+#[test]
+fn help_exits_zero_for_every_command() {
+    let commands = [
+        "run",
+        "eval",
+        "eval-pose",
+        "convert",
+        "simulate",
+        "demo",
+        "stream",
+    ];
+    let out = track(&["--help"]);
+    assert_eq!(out.status.code(), Some(0));
+    let text = String::from_utf8_lossy(&out.stdout);
+    for c in commands {
+        assert!(text.contains(c), "`{c}` not in help");
+        let out = track(&[c, "--help"]);
+        assert_eq!(out.status.code(), Some(0), "{c} --help: {}", stderr(&out));
+    }
+}
+
+#[test]
+fn good_run_writes_tracks() {
+    let dir = dataset("good", Some(Skeleton::body25()));
+    let out = track(&[
+        "--config",
+        dir.join("config.toml").to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(summary["frames"], 60);
+    let tracks = std::fs::read_to_string(dir.join("tracks.csv")).unwrap();
+    assert!(tracks.lines().count() > 100, "{tracks}");
+    assert!(dir.join("poses.csv").exists());
+    // The dataset's ground truth scores the run.
+    let out = track(&[
+        "eval",
+        "--gt",
+        dir.join("gt_world.txt").to_str().unwrap(),
+        "--tracks",
+        dir.join("tracks.csv").to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let scores: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(scores["MOTA"].as_f64().unwrap() > 80.0, "{scores}");
+}
+
+#[test]
+fn failure_halfway_leaves_no_file_and_keeps_a_good_one() {
+    let dir = dataset("halfway", None);
+    let mut lines = jsonl_lines(&dir);
+    let at = lines
+        .iter()
+        .position(|l| l.starts_with("{\"frame\":50,"))
+        .unwrap();
+    lines[at] = "{\"frame\": 50, \"camera\": \"sim1\", \"detections\": [{\"box\": [1, 2".into();
+    write(&dir, "in.jsonl", &lines.join("\n"));
+    let cfg = config(&dir, "cameras.json", JSONL, "");
+    fails_cleanly(&cfg, &[&format!("in.jsonl:{}", at + 1)]);
+
+    // A good run, then the broken one over the same output.
+    let text = std::fs::read_to_string(&cfg).unwrap();
+    let good = write(
+        &dir,
+        "good.toml",
+        &text.replace("in.jsonl", "detections.jsonl"),
+    );
+    let out = track(&["--config", good.to_str().unwrap(), "-q"]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let before = std::fs::read(dir.join("tracks.csv")).unwrap();
+    let out = track(&["--config", cfg.to_str().unwrap(), "-q"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(std::fs::read(dir.join("tracks.csv")).unwrap(), before);
+    assert_eq!(track_files(&dir), vec!["tracks.csv".to_string()]);
+}
+
+// ---- simulate, demo ----
+
+#[test]
+fn simulate_writes_a_runnable_dataset() {
+    let dir = temp_dir("simulate");
+    let out_dir = dir.join("ds");
+    let d = out_dir.to_str().unwrap();
+    let out = track(&[
+        "simulate",
+        "--ring",
+        "3",
+        "--area",
+        "6x6",
+        "--people",
+        "2",
+        "--frames",
+        "40",
+        "--seed",
+        "9",
+        "--out",
+        d,
+        "--fps",
+        "10",
+        "--keypoints",
+        "coco17",
+        "--camera-off",
+        "sim2:5-15",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let toml = std::fs::read_to_string(out_dir.join("config.toml")).unwrap();
+    assert!(
+        toml.contains("fps = 10.0") && toml.contains("keypoints = \"coco17\""),
+        "{toml}"
+    );
+    // Camera sim2 is off over frames 5-15: no line of it there.
+    let dets = std::fs::read_to_string(out_dir.join("detections.jsonl")).unwrap();
+    assert!(!dets.contains("{\"frame\":10,\"camera\":\"sim2\""));
+    assert!(dets.contains("{\"frame\":20,\"camera\":\"sim2\""));
+    let cfg = out_dir.join("config.toml");
+    let out = track(&["--config", cfg.to_str().unwrap(), "-q"]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    assert!(out_dir.join("tracks.csv").exists());
+
+    let out = track(&[
+        "simulate",
+        "--ring",
+        "3",
+        "--people",
+        "2",
+        "--frames",
+        "4",
+        "--seed",
+        "1",
+        "--out",
+        d,
+        "--camera-off",
+        "Cam_7:1-2",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = stderr(&out);
+    assert!(
+        err.contains("--camera-off") && err.contains("Cam_7"),
+        "{err}"
+    );
+    let out = track(&[
+        "simulate", "--ring", "3", "--people", "2", "--frames", "4", "--seed", "1", "--out", d,
+        "--miss", "2",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("--miss"), "{}", stderr(&out));
+}
+
+#[test]
+fn demo_prints_scores() {
+    let out = track(&["demo", "--json", "-q"]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let s: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(s["frames"], 300);
+    for key in ["MOTA", "IDF1", "FP", "FN", "IDs", "OSPA2"] {
+        assert!(s["scores"][key].is_number(), "{key}: {s}");
+    }
+    assert!(s["fps_tracker"].is_number(), "{s}");
+    assert!(s["scores"]["MOTA"].as_f64().unwrap() > 90.0, "{s}");
+
+    // The config file gives the same result as the built-in defaults.
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/demo.toml");
+    let out = track(&["--config", file.to_str().unwrap(), "--json", "-q"]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let f: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(f["scores"], s["scores"]);
+
+    let dir = temp_dir("demo");
+    let tracks = dir.join("t.csv");
+    let out = track(&[
+        "demo",
+        "-q",
+        "--set",
+        "simulation.frames=20",
+        "--tracks",
+        tracks.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("MOTA"));
+    assert!(tracks.exists());
+}
+
+#[test]
+fn demo_from_the_library() {
+    let cfg = track::demo::default_config(&["simulation.frames=30".into()]).unwrap();
+    let s = track::demo::run(&cfg, &Default::default()).unwrap();
+    assert_eq!(s.run.frames, 30);
+    assert_eq!(s.scores.gt_ids, 6);
+}
+
+// ---- stream ----
+
+/// Rows `frame,id,x,y,z,half_x,half_y,half_z` of one stream output line,
+/// formatted like the batch tracks CSV.
+fn stream_rows(line: &serde_json::Value) -> Vec<String> {
+    let f = |v: &serde_json::Value| format!("{:.5}", v.as_f64().unwrap());
+    line["tracks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| {
+            let c: Vec<String> = t["centre"].as_array().unwrap().iter().map(f).collect();
+            let h: Vec<String> = t["half"].as_array().unwrap().iter().map(f).collect();
+            format!(
+                "{},{},{},{}",
+                line["frame"],
+                t["id"],
+                c.join(","),
+                h.join(",")
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn stream_matches_batch() {
+    let dir = dataset("stream", Some(Skeleton::body25()));
+    let cfg = dir.join("config.toml");
+    let out = track(&["--config", cfg.to_str().unwrap(), "-q"]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let batch = std::fs::read_to_string(dir.join("tracks.csv")).unwrap();
+
+    let input = std::fs::File::open(dir.join("detections.jsonl")).unwrap();
+    let out = Command::new(BIN)
+        .args(["stream", "--config", cfg.to_str().unwrap()])
+        .stdin(Stdio::from(input))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    assert!(stderr(&out).contains("60 frames"), "{}", stderr(&out));
+    let text = String::from_utf8(out.stdout).unwrap();
+    let lines: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 60);
+    for (i, l) in lines.iter().enumerate() {
+        assert_eq!(l["frame"], i as i64 + 1);
+        assert!(l["latency_ms"].as_f64().unwrap() >= 0.0);
+    }
+    let streamed: Vec<String> = lines.iter().flat_map(stream_rows).collect();
+    let batch: Vec<&str> = batch.lines().skip(1).collect();
+    assert_eq!(streamed, batch);
+}
+
+#[test]
+fn stream_reports_bad_input_after_the_good_frames() {
+    let dir = dataset("stream-bad", None);
+    let mut lines = jsonl_lines(&dir);
+    let at = lines
+        .iter()
+        .position(|l| l.starts_with("{\"frame\":10,"))
+        .unwrap();
+    lines[at] = "{\"frame\": 10, \"camera\": \"nobody\", \"detections\": []}".into();
+    let input = write(&dir, "in.jsonl", &lines.join("\n"));
+    let out = Command::new(BIN)
+        .args(["stream", "-c", dir.join("config.toml").to_str().unwrap()])
+        .stdin(Stdio::from(std::fs::File::open(input).unwrap()))
+        .output()
+        .unwrap();
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains(&format!("<stdin>:{}", at + 1)) && err.contains("nobody"),
+        "{err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+    // Frames 1-8 were complete before the bad line; frame 9 is still open.
+    assert_eq!(String::from_utf8_lossy(&out.stdout).lines().count(), 8);
+}
