@@ -1,1 +1,145 @@
-fn main() {}
+//! Whole-sequence throughput on the recorded data: CMC1..CMC5 (FairMOT
+//! boxes, 4 cameras) and Shelf (OpenPose BODY_25, 5 cameras) once
+//! `configs/shelf.toml` exists.
+//!
+//! Every frame is read and parsed before timing starts, so the numbers are
+//! the tracker's alone (no file I/O or parsing); each timed iteration runs a
+//! fresh [`Tracker`] over the whole sequence, exactly as `track run` does.
+//! Throughput is reported in frames per second.
+//!
+//! The data lives outside the repository (`../shared/data`); without it the
+//! bench prints a note and measures nothing, so `cargo bench` still works on
+//! a machine that only has the code.
+//!
+//! Run: `cargo bench --bench tracker` (add `-- --measurement-time 2` for a
+//! quick look, or `-- cmc3` for one sequence).
+
+use std::hint::black_box;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use track::config::Config;
+use track::frame::Frame;
+use track::pipeline::{apply_camera_off, detection_format, read_options};
+use track::tracker::Tracker;
+use track::{io, Camera};
+
+/// Project root: the configs' relative paths resolve against it.
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// One sequence, fully in memory.
+struct Sequence {
+    name: String,
+    cfg: Config,
+    cameras: Vec<Camera>,
+    frames: Vec<Frame>,
+}
+
+/// Loads a config and every frame of its detections, with the config's
+/// camera-off schedule already applied (as the batch driver would).
+fn load(config: &Path) -> track::Result<Sequence> {
+    let cfg = Config::load(config)?;
+    let cameras = io::load_cameras(&cfg.cameras.file)?;
+    let format = detection_format(&cfg)?;
+    let stream = io::open_detections(format, &cfg.detections.paths, &cameras, &read_options(&cfg))?;
+    let schedule = camera_off(&cfg, &cameras);
+    let frames = stream
+        .map(|f| {
+            f.map(|mut f| {
+                apply_camera_off(&mut f, &schedule);
+                f
+            })
+        })
+        .collect::<track::Result<Vec<Frame>>>()?;
+    let name = config
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    Ok(Sequence {
+        name,
+        cfg,
+        cameras,
+        frames,
+    })
+}
+
+/// The config's camera-off schedule as camera indices. The pipeline's own
+/// resolver is private; unknown names are skipped here (the CLI rejects
+/// them, and a bench should not be the place that reports it).
+fn camera_off(cfg: &Config, cameras: &[Camera]) -> Vec<(usize, i64, i64)> {
+    cfg.camera_off
+        .iter()
+        .filter_map(|off| {
+            let c = cameras.iter().position(|c| c.name == off.camera)?;
+            Some((c, off.from, off.to))
+        })
+        .collect()
+}
+
+/// Runs a fresh tracker over all frames; returns the number of estimates so
+/// the work cannot be optimised away.
+fn run(seq: &Sequence) -> usize {
+    let cfg = &seq.cfg;
+    let mut tracker = Tracker::new(
+        &cfg.tracker,
+        cfg.detections.min_score,
+        seq.cameras.clone(),
+        cfg.area.clone(),
+    );
+    seq.frames.iter().map(|f| tracker.step(f).len()).sum()
+}
+
+/// The configs to run, in order; Shelf only once its config exists.
+fn configs() -> Vec<PathBuf> {
+    let dir = root().join("configs");
+    ["cmc1", "cmc2", "cmc3", "cmc4", "cmc5", "shelf"]
+        .iter()
+        .map(|n| dir.join(format!("{n}.toml")))
+        .filter(|p| p.exists())
+        .collect()
+}
+
+fn sequences(c: &mut Criterion) {
+    let data = root().join("../shared/data");
+    if !data.is_dir() {
+        println!(
+            "note: {} not found: skipping the whole-sequence benches",
+            data.display()
+        );
+        return;
+    }
+    let mut group = c.benchmark_group("sequence");
+    // A whole sequence takes milliseconds to tens of milliseconds: ten
+    // samples are plenty and keep the shared machine free.
+    group.sample_size(10);
+    group.warm_up_time(Duration::from_secs(1));
+    group.measurement_time(Duration::from_secs(3));
+    for path in configs() {
+        let seq = match load(&path) {
+            Ok(s) => s,
+            Err(e) => {
+                println!("note: skipping {}: {e}", path.display());
+                continue;
+            }
+        };
+        let outputs = run(&seq);
+        println!(
+            "{}: {} frames, {} cameras, {} track-frames output",
+            seq.name,
+            seq.frames.len(),
+            seq.cameras.len(),
+            outputs
+        );
+        group.throughput(Throughput::Elements(seq.frames.len() as u64));
+        group.bench_with_input(BenchmarkId::from_parameter(&seq.name), &seq, |b, seq| {
+            b.iter(|| black_box(run(seq)))
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, sequences);
+criterion_main!(benches);
