@@ -26,7 +26,7 @@ use track::birth::BirthPrior;
 use track::config::TrackerParams;
 use track::frame::Frame;
 use track::lap;
-use track::motion::{MotionModel, MotionNoise};
+use track::motion::MotionModel;
 use track::sim::rng::Rng;
 use track::sim::{ring_cameras, simulate, SimConfig};
 use track::skeleton::Skeleton;
@@ -41,30 +41,15 @@ fn params() -> TrackerParams {
 }
 
 fn assoc_params(p: &TrackerParams) -> AssocParams {
-    AssocParams {
-        tau_g: p.tau_g,
-        tau_c: p.tau_c,
-        box_pos_std: p.box_pos_std,
-        box_size_std: p.box_size_std,
-    }
+    p.assoc_params()
 }
 
 fn ut(p: &TrackerParams) -> UtParams {
-    UtParams {
-        alpha: p.ut_alpha,
-        beta: p.ut_beta,
-        kappa: p.ut_kappa,
-    }
+    p.ut_params()
 }
 
 fn motion(p: &TrackerParams) -> MotionModel {
-    let noise = MotionNoise {
-        accel_xy: p.accel_xy,
-        accel_z: p.accel_z,
-        shape: p.shape_noise,
-        accel_keypoint: p.accel_keypoint,
-    };
-    MotionModel::new(&noise, 1.0 / p.fps)
+    MotionModel::new(&p.motion_noise(), 1.0 / p.fps)
 }
 
 /// A freshly born track at `(x, y)`, predicted one frame: the covariance is
@@ -105,7 +90,7 @@ fn stage_ukf(c: &mut Criterion) {
     g.measurement_time(Duration::from_secs(2));
 
     g.bench_function("box_innovation", |b| {
-        b.iter(|| box_innovation(black_box(&track), &cams[0], &kin_w, &ap).unwrap())
+        b.iter(|| box_innovation(black_box(&track.kin), &cams[0], &kin_w, &ap).unwrap())
     });
 
     // A wrist-height joint near the person, 5 cm std, with a measurement a

@@ -21,7 +21,7 @@ use std::time::Duration;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use track::config::Config;
 use track::frame::Frame;
-use track::pipeline::{apply_camera_off, detection_format, read_options};
+use track::pipeline::{apply_camera_off, camera_off_schedule, detection_format, read_options};
 use track::tracker::Tracker;
 use track::{io, Camera};
 
@@ -45,7 +45,7 @@ fn load(config: &Path) -> track::Result<Sequence> {
     let cameras = io::load_cameras(&cfg.cameras.file)?;
     let format = detection_format(&cfg)?;
     let stream = io::open_detections(format, &cfg.detections.paths, &cameras, &read_options(&cfg))?;
-    let schedule = camera_off(&cfg, &cameras);
+    let schedule = camera_off_schedule(&cfg, &cameras)?;
     let frames = stream
         .map(|f| {
             f.map(|mut f| {
@@ -64,19 +64,6 @@ fn load(config: &Path) -> track::Result<Sequence> {
         cameras,
         frames,
     })
-}
-
-/// The config's camera-off schedule as camera indices. The pipeline's own
-/// resolver is private; unknown names are skipped here (the CLI rejects
-/// them, and a bench should not be the place that reports it).
-fn camera_off(cfg: &Config, cameras: &[Camera]) -> Vec<(usize, i64, i64)> {
-    cfg.camera_off
-        .iter()
-        .filter_map(|off| {
-            let c = cameras.iter().position(|c| c.name == off.camera)?;
-            Some((c, off.from, off.to))
-        })
-        .collect()
 }
 
 /// Runs a fresh tracker over all frames; returns the number of estimates so

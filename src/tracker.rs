@@ -66,48 +66,18 @@ impl Tracker {
         cameras: Vec<Camera>,
         area: Option<Area>,
     ) -> Tracker {
-        let noise = MotionNoise {
-            accel_xy: params.accel_xy,
-            accel_z: params.accel_z,
-            shape: params.shape_noise,
-            accel_keypoint: params.accel_keypoint,
-            velocity_decay: params.velocity_decay,
-        };
-        let ut = UtParams {
-            alpha: params.ut_alpha,
-            beta: params.ut_beta,
-            kappa: params.ut_kappa,
-        };
+        let ut = params.ut_params();
         Tracker {
             params: params.clone(),
             min_score,
             cameras,
             area,
-            motion: MotionModel::new(&noise, 1.0 / params.fps),
+            motion: MotionModel::new(&params.motion_noise(), 1.0 / params.fps),
             kin_weights: Weights::new(KIN_DIM, &ut),
             kp_weights: Weights::new(KP_DIM, &ut),
-            assoc: AssocParams {
-                tau_g: params.tau_g,
-                tau_c: params.tau_c,
-                gate_mahalanobis: params.gate_mahalanobis,
-                p_detect: params.p_detect,
-                p_detect_min: params.p_detect_min,
-                occlusion: params.occlusion,
-                shape_jump_std: params.shape_jump_std,
-                shape_jump_prob: params.shape_jump_prob,
-                box_std: params.box_std,
-            },
-            keypoint: KeypointParams {
-                std: params.keypoint_std,
-                min_score: params.keypoint_min_score,
-                gate: 13.8,
-            },
-            prior: BirthPrior {
-                half: params.birth_half,
-                pos_std: params.birth_pos_std,
-                vel_std: params.birth_vel_std,
-                shape_std: params.birth_shape_std,
-            },
+            assoc: params.assoc_params(),
+            keypoint: params.keypoint_params(),
+            prior: params.birth_prior(),
             tracks: Vec::new(),
             max_misses: (params.max_missed_seconds * params.fps).round() as usize,
             next_id: 1,
@@ -363,5 +333,62 @@ impl Tracker {
             .collect();
         out.sort_by_key(|e| e.id);
         out
+    }
+}
+
+/// The stage parameters, each built from the one parameter tree.
+impl TrackerParams {
+    /// Process noise of the motion model.
+    pub fn motion_noise(&self) -> MotionNoise {
+        MotionNoise {
+            accel_xy: self.accel_xy,
+            accel_z: self.accel_z,
+            shape: self.shape_noise,
+            accel_keypoint: self.accel_keypoint,
+            velocity_decay: self.velocity_decay,
+        }
+    }
+
+    /// Unscented-transform scaling.
+    pub fn ut_params(&self) -> UtParams {
+        UtParams {
+            alpha: self.ut_alpha,
+            beta: self.ut_beta,
+            kappa: self.ut_kappa,
+        }
+    }
+
+    /// Gates and noise of the box association.
+    pub fn assoc_params(&self) -> AssocParams {
+        AssocParams {
+            tau_g: self.tau_g,
+            tau_c: self.tau_c,
+            gate_mahalanobis: self.gate_mahalanobis,
+            p_detect: self.p_detect,
+            p_detect_min: self.p_detect_min,
+            occlusion: self.occlusion,
+            shape_jump_std: self.shape_jump_std,
+            shape_jump_prob: self.shape_jump_prob,
+            box_std: self.box_std,
+        }
+    }
+
+    /// Keypoint update parameters.
+    pub fn keypoint_params(&self) -> KeypointParams {
+        KeypointParams {
+            std: self.keypoint_std,
+            min_score: self.keypoint_min_score,
+            gate: 13.8,
+        }
+    }
+
+    /// Prior of a newborn track.
+    pub fn birth_prior(&self) -> BirthPrior {
+        BirthPrior {
+            half: self.birth_half,
+            pos_std: self.birth_pos_std,
+            vel_std: self.birth_vel_std,
+            shape_std: self.birth_shape_std,
+        }
     }
 }
