@@ -70,12 +70,7 @@ fn load(config: &Path) -> track::Result<Sequence> {
 /// the work cannot be optimised away.
 fn run(seq: &Sequence) -> usize {
     let cfg = &seq.cfg;
-    let mut tracker = Tracker::new(
-        &cfg.tracker,
-        cfg.detections.min_score,
-        seq.cameras.clone(),
-        cfg.area.clone(),
-    );
+    let mut tracker = Tracker::from_config(cfg, seq.cameras.clone());
     seq.frames.iter().map(|f| tracker.step(f).len()).sum()
 }
 

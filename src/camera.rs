@@ -136,6 +136,31 @@ impl Camera {
     }
 }
 
+/// Linear least-squares triangulation of one point seen at `pixel` in each
+/// camera (at least two). Returns `None` when the rays are (nearly) parallel
+/// or the point lands behind a camera.
+pub fn triangulate(views: &[(&Camera, Vector2<f64>)]) -> Option<Vector3<f64>> {
+    if views.len() < 2 {
+        return None;
+    }
+    // Each view gives two linear equations in X: (u p3 - p1) . [X; 1] = 0,
+    // (v p3 - p2) . [X; 1] = 0. Solve their normal equations.
+    let mut ata = Matrix3::zeros();
+    let mut atb = Vector3::zeros();
+    for (cam, px) in views {
+        let p = &cam.p;
+        for (coord, row) in [(px.x, 0), (px.y, 1)] {
+            let a = (p.row(2) * coord - p.row(row)).transpose();
+            let a3 = Vector3::new(a[0], a[1], a[2]);
+            ata += a3 * a3.transpose();
+            atb -= a3 * a[3];
+        }
+    }
+    let x = ata.cholesky()?.solve(&atb);
+    let in_front = views.iter().all(|(cam, _)| cam.depth(&x) > MIN_DEPTH);
+    (x.iter().all(|v| v.is_finite()) && in_front).then_some(x)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -179,6 +204,20 @@ mod tests {
             let g = cam.floor_point(px.x, px.y).unwrap();
             assert!((g - Vector2::new(x, y)).norm() < 1e-9, "{g:?} vs {x},{y}");
         }
+    }
+
+    #[test]
+    fn triangulation_recovers_a_point_seen_by_two_cameras() {
+        let a = test_camera();
+        // A second camera 90 degrees around, looking along +x.
+        let k = Matrix3::new(800.0, 0.0, 500.0, 0.0, 800.0, 400.0, 0.0, 0.0, 1.0);
+        let r = Matrix3::new(0.0, -1.0, 0.0, 0.0, 0.0, -1.0, 1.0, 0.0, 0.0);
+        let c = Vector3::new(-6.0, 1.0, 1.5);
+        let b = Camera::from_krt("b", 1000.0, 800.0, &k, &r, &(-(r * c))).unwrap();
+        let x = Vector3::new(0.3, 1.2, 1.1);
+        let views = [(&a, a.project(&x).unwrap()), (&b, b.project(&x).unwrap())];
+        assert!((triangulate(&views).unwrap() - x).norm() < 1e-9);
+        assert!(triangulate(&views[..1]).is_none());
     }
 
     #[test]

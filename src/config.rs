@@ -209,6 +209,17 @@ pub enum KeypointSpec {
     None,
 }
 
+impl KeypointSpec {
+    /// The skeleton of this convention (`None` for box-only input).
+    pub fn skeleton(&self) -> Option<crate::skeleton::Skeleton> {
+        match self {
+            KeypointSpec::Named(n) => crate::skeleton::Skeleton::by_name(n),
+            KeypointSpec::Count(n) => Some(crate::skeleton::Skeleton::generic(*n)),
+            KeypointSpec::None => None,
+        }
+    }
+}
+
 /// `[output]`: files written at the end of a batch run (atomically).
 #[derive(Debug, Clone, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
@@ -305,6 +316,20 @@ pub struct TrackerParams {
     pub keypoint_std: f64,
     /// Keypoints scoring below this are not used. Default 0.3.
     pub keypoint_min_score: f64,
+    /// Gate on a keypoint's squared Mahalanobis innovation (chi-square,
+    /// 2 dof). Default 13.8 (p = 0.001): outlier joints (a limb given to the
+    /// wrong person) are skipped.
+    pub keypoint_gate: f64,
+    /// Position std (m) of a new keypoint placed from the template. Default 0.3.
+    pub keypoint_template_std: f64,
+    /// Position std (m) of a new keypoint triangulated at birth. Default 0.05.
+    pub keypoint_triangulated_std: f64,
+    /// Velocity std (m/s) of a new keypoint. Default 0.5.
+    pub keypoint_vel_std: f64,
+    /// Body prior: spread (m) of a keypoint around the body centre plus its
+    /// template height, in x/y and in z. Default [0.4, 0.5]: about a body's
+    /// reach; see `keypoints.rs`.
+    pub keypoint_body_std: [f64; 2],
     /// Ground-plane gate tau_G (m): track centre vs. back-projected box
     /// bottom centre. Default 1.0.
     pub tau_g: f64,
@@ -387,6 +412,11 @@ impl Default for TrackerParams {
             box_std: [0.06, 0.03, 0.13, 0.06],
             keypoint_std: 8.0,
             keypoint_min_score: 0.3,
+            keypoint_gate: 13.8,
+            keypoint_template_std: 0.3,
+            keypoint_triangulated_std: 0.05,
+            keypoint_vel_std: 0.5,
+            keypoint_body_std: [0.4, 0.5],
             tau_g: 1.0,
             tau_c: 16.0,
             gate_mahalanobis: 25.0,
@@ -596,6 +626,10 @@ impl TrackerParams {
             ("tau_g", self.tau_g),
             ("birth_bandwidth", self.birth_bandwidth),
             ("gate_mahalanobis", self.gate_mahalanobis),
+            ("keypoint_gate", self.keypoint_gate),
+            ("keypoint_template_std", self.keypoint_template_std),
+            ("keypoint_triangulated_std", self.keypoint_triangulated_std),
+            ("keypoint_vel_std", self.keypoint_vel_std),
             ("birth_vel_std", self.birth_vel_std),
             ("birth_shape_std", self.birth_shape_std),
             ("ut_alpha", self.ut_alpha),

@@ -18,6 +18,7 @@ pub mod associate;
 pub mod birth;
 pub mod config;
 pub mod demo;
+pub mod keypoints;
 pub mod lifecycle;
 pub mod measurement;
 pub mod motion;

@@ -184,12 +184,7 @@ pub fn track_frames(
         .as_deref()
         .map(PoseCsvWriter::create)
         .transpose()?;
-    let mut tracker = Tracker::new(
-        &cfg.tracker,
-        cfg.detections.min_score,
-        cameras,
-        cfg.area.clone(),
-    );
+    let mut tracker = Tracker::from_config(cfg, cameras);
     let mut progress = Progress::new(opts.progress);
     let mut ids = BTreeSet::new();
     let (mut rows, mut busy) = (0usize, Duration::ZERO);

@@ -93,12 +93,7 @@ where
     let schedule = camera_off_schedule(cfg, &cameras)?;
     let expected = expected_keypoints(&cfg.detections.keypoints);
     let frames = io::frames_from_reader(input, source, &cameras);
-    let mut tracker = Tracker::new(
-        &cfg.tracker,
-        cfg.detections.min_score,
-        cameras,
-        cfg.area.clone(),
-    );
+    let mut tracker = Tracker::from_config(cfg, cameras);
     let mut latencies = Vec::new();
     let mut output_closed = false;
     for frame in frames {

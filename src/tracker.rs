@@ -6,10 +6,12 @@ use crate::associate::{
 };
 use crate::birth::{distinct_cameras, mean_shift, one_per_camera, BirthPoint, BirthPrior};
 use crate::camera::Camera;
-use crate::config::{Area, TrackerParams};
+use crate::config::{Area, Config, TrackerParams};
 use crate::frame::{Frame, TrackEstimate};
+use crate::keypoints::{apply_body_prior, initial_keypoints, KeypointInit};
 use crate::lifecycle::{delete_lost, remove_duplicates};
 use crate::motion::{shape_jump, MotionModel, MotionNoise};
+use crate::skeleton::Skeleton;
 use crate::state::{Track, KIN_DIM, KP_DIM};
 use crate::ukf::{UtParams, Weights};
 use crate::update::{update_box, update_floor_contact, update_keypoints, KeypointParams};
@@ -52,6 +54,8 @@ pub struct Tracker {
     assoc: AssocParams,
     keypoint: KeypointParams,
     prior: BirthPrior,
+    skeleton: Option<Skeleton>,
+    kp_init: KeypointInit,
     tracks: Vec<Track>,
     max_misses: usize,
     next_id: u64,
@@ -78,11 +82,31 @@ impl Tracker {
             assoc: params.assoc_params(),
             keypoint: params.keypoint_params(),
             prior: params.birth_prior(),
+            skeleton: None,
+            kp_init: params.keypoint_init(),
             tracks: Vec::new(),
             max_misses: (params.max_missed_seconds * params.fps).round() as usize,
             next_id: 1,
             stats: Stats::default(),
         }
+    }
+
+    /// A tracker for a whole config: its parameters, score threshold, area
+    /// and keypoint convention.
+    pub fn from_config(cfg: &Config, cameras: Vec<Camera>) -> Tracker {
+        Tracker::new(
+            &cfg.tracker,
+            cfg.detections.min_score,
+            cameras,
+            cfg.area.clone(),
+        )
+        .with_skeleton(cfg.detections.keypoints.skeleton())
+    }
+
+    /// Tracks keypoints of this convention too (`None`: boxes only).
+    pub fn with_skeleton(mut self, skeleton: Option<Skeleton>) -> Tracker {
+        self.skeleton = skeleton;
+        self
     }
 
     /// The cameras, in calibration order.
@@ -150,6 +174,9 @@ impl Tracker {
             }
             for kp in &mut t.keypoints {
                 self.motion.predict_keypoint(&mut kp.state);
+            }
+            if let Some(sk) = &self.skeleton {
+                apply_body_prior(t, sk, &self.kp_init);
             }
         }
     }
@@ -263,11 +290,25 @@ impl Tracker {
                     crate::ukf::ukf_update(&mut kin, &inn, &cands[p.candidate].z);
                 }
             }
+            let keypoints = match &self.skeleton {
+                Some(sk) => {
+                    let views: Vec<(&Camera, &crate::frame::Detection)> = chosen
+                        .iter()
+                        .filter_map(|p| {
+                            let cands = views[p.camera].as_ref()?;
+                            Some((&self.cameras[p.camera], cands[p.candidate].det))
+                        })
+                        .collect();
+                    initial_keypoints(sk, &kin.mean, &views, &self.kp_init)
+                }
+                None => Vec::new(),
+            };
             // A person appearing where a track was recently lost is that
             // person again: re-identify instead of starting a new identity.
             if let Some(lost) = self.lost_near(centre) {
                 let t = &mut self.tracks[lost];
                 t.kin = kin;
+                t.keypoints = keypoints;
                 t.misses = 0;
                 t.hits += 1;
                 self.stats.tracks_reidentified += 1;
@@ -276,7 +317,7 @@ impl Tracker {
             self.tracks.push(Track {
                 id: self.next_id,
                 kin,
-                keypoints: Vec::new(),
+                keypoints,
                 born: frame,
                 misses: 0,
                 hits: 1,
@@ -378,7 +419,18 @@ impl TrackerParams {
         KeypointParams {
             std: self.keypoint_std,
             min_score: self.keypoint_min_score,
-            gate: 13.8,
+            gate: self.keypoint_gate,
+        }
+    }
+
+    /// Keypoint initialisation and body prior.
+    pub fn keypoint_init(&self) -> KeypointInit {
+        KeypointInit {
+            min_score: self.keypoint_min_score,
+            template_std: self.keypoint_template_std,
+            triangulated_std: self.keypoint_triangulated_std,
+            vel_std: self.keypoint_vel_std,
+            body_std: self.keypoint_body_std,
         }
     }
 

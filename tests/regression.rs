@@ -1,0 +1,126 @@
+//! Accuracy regressions on the recorded sequences in `../shared/data`
+//! (CMC1-5 boxes, Shelf OpenPose keypoints), run through the same library
+//! path as `track --config configs/<seq>.toml`.
+//!
+//! Thresholds are those the project committed to (issue "The tracker end to
+//! end" and "3D poses"), below what the tracker measures today, so a change
+//! that loses accuracy fails here. Without `../shared/data` the tests say so
+//! and pass: the data is not part of the repository, and CI has it.
+
+use std::path::{Path, PathBuf};
+use track::config::Config;
+use track::eval::{mot, pose};
+use track::pipeline::{self, RunOptions, RunSummary};
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn shared() -> Option<PathBuf> {
+    let p = root().join("../shared/data");
+    if p.is_dir() {
+        Some(p)
+    } else {
+        eprintln!("skipped: {} not found", p.display());
+        None
+    }
+}
+
+/// Runs `configs/<name>.toml` with outputs in a fresh temp folder.
+fn run(name: &str) -> (RunSummary, PathBuf) {
+    let dir = std::env::temp_dir().join(format!("track-regression-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut cfg = Config::load(&root().join(format!("configs/{name}.toml"))).unwrap();
+    cfg.output.tracks = Some(dir.join("tracks.csv"));
+    if cfg.output.poses.is_some() {
+        cfg.output.poses = Some(dir.join("poses.csv"));
+    }
+    let summary = pipeline::run(&cfg, &RunOptions::default()).unwrap();
+    (summary, dir)
+}
+
+fn mot_scores(seq: &str, name: &str) -> mot::MotScores {
+    let data = shared().unwrap();
+    let (_, dir) = run(name);
+    let gt = mot::read_boxes(&data.join(format!("cmc/{seq}/gt_world.txt"))).unwrap();
+    let est = mot::read_boxes(&dir.join("tracks.csv")).unwrap();
+    let scores = mot::evaluate(&gt, &est, mot::Distance::Giou, 0.5);
+    eprintln!("{seq}:\n{}", mot::format_table(&scores));
+    std::fs::remove_dir_all(dir).ok();
+    scores
+}
+
+#[test]
+fn cmc1_reaches_mota_99_idf1_99() {
+    if shared().is_none() {
+        return;
+    }
+    let s = mot_scores("CMC1", "cmc1");
+    assert!(
+        s.mota >= 99.0 && s.idf1 >= 99.0,
+        "CMC1 MOTA {} IDF1 {}",
+        s.mota,
+        s.idf1
+    );
+}
+
+#[test]
+fn cmc2_reaches_mota_97_idf1_90() {
+    if shared().is_none() {
+        return;
+    }
+    let s = mot_scores("CMC2", "cmc2");
+    assert!(
+        s.mota >= 97.0 && s.idf1 >= 90.0,
+        "CMC2 MOTA {} IDF1 {}",
+        s.mota,
+        s.idf1
+    );
+}
+
+/// No ground truth for CMC3-5: the number of identities started must stay
+/// within twice the number of people, so people who jump, fall or hide keep
+/// their identity. CMC3 (15 people) is only checked to run and stay sane.
+#[test]
+fn cmc3_to_cmc5_keep_identities() {
+    if shared().is_none() {
+        return;
+    }
+    for (name, people) in [("cmc3", 15), ("cmc4", 3), ("cmc5", 7)] {
+        let (s, dir) = run(name);
+        eprintln!(
+            "{name}: {} frames, {} tracks started",
+            s.frames, s.tracks_started
+        );
+        assert!(
+            s.frames > 100 && s.rows_output > 0,
+            "{name} produced nothing"
+        );
+        assert!(
+            s.tracks_started <= 2 * people,
+            "{name}: {} tracks started for {people} people",
+            s.tracks_started
+        );
+        std::fs::remove_dir_all(dir).ok();
+    }
+}
+
+#[test]
+fn shelf_pcp_at_least_93_and_no_actor_below_88() {
+    let Some(data) = shared() else { return };
+    let (summary, dir) = run("shelf");
+    let gt = pose::read_poses(&data.join("shelf/gt_pose3d.csv")).unwrap();
+    let est = pose::read_poses(&dir.join("poses.csv")).unwrap();
+    let s = pose::evaluate_shelf(&gt, &est, pose::JointSet::Body25);
+    eprintln!(
+        "Shelf: {} tracks started, {} rows\n{}",
+        summary.tracks_started,
+        summary.rows_output,
+        pose::format_table(&s)
+    );
+    assert!(s.pcp_average >= 93.0, "average PCP {}", s.pcp_average);
+    for (actor, pcp) in &s.pcp_per_actor {
+        assert!(*pcp >= 88.0, "actor {actor} PCP {pcp}");
+    }
+    std::fs::remove_dir_all(dir).ok();
+}
