@@ -157,19 +157,18 @@ pub fn associate(
             let c = inn.nll(z) + penalty - tau;
             (c < 0.0 && inn.mahalanobis2(z) <= p.gate_mahalanobis).then_some(c)
         };
-        let mut unexplained = !near.is_empty();
         if let Some(inn) = &inn {
             for &j in &near {
                 if let Some(c) = pair_cost(inn, &candidates[j].z, 0.0) {
                     cost[i * cols + j] = c;
-                    unexplained = false;
                 }
             }
         }
-        // Shape-change mode (a fall, a jump, a crouch): scored only when the
-        // normal mode explains none of the nearby boxes, which keeps its cost
-        // off the common path.
-        let jump = if unexplained && p.shape_jump_std > 0.0 {
+        // Shape-change mode (a fall, a jump, a crouch): every pair is scored
+        // under both modes and takes the cheaper. Scoring it only when the
+        // normal mode explains nothing was half the cost but let a neighbour's
+        // box pass for the changed person's (CMC5: 20 identities instead of 15).
+        let jump = if !near.is_empty() && p.shape_jump_std > 0.0 {
             box_innovation(
                 &shape_jump(&track.kin, p.shape_jump_std),
                 camera,

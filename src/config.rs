@@ -354,9 +354,10 @@ pub struct TrackerParams {
     pub occlusion: bool,
     /// Shape-change mode: extra std of the log half-axes when a track's
     /// boxes no longer fit its shape (falls, jumps, crouches); 0 switches it
-    /// off. Default 0.5: lying down halves the height and doubles a width.
+    /// off. Default 0.3 (CMC5, people falling: 0.2-0.4 all keep 15-19
+    /// identities for 7 people, 0 gives 23).
     pub shape_jump_std: f64,
-    /// Prior probability per frame of such a change. Default 0.02.
+    /// Prior probability per frame of such a change. Default 0.1.
     pub shape_jump_prob: f64,
     /// Associate camera after camera, each against the state updated by the
     /// cameras before it (true), or every camera against the prediction, as
@@ -373,9 +374,14 @@ pub struct TrackerParams {
     pub birth_min_score: f64,
     /// No birth within this ground distance of an existing track (m). Default 0.5.
     pub birth_exclusion: f64,
-    /// A birth within this ground distance (m) of a tentative (lost) track
-    /// re-identifies that track instead of starting a new one. Default 1.5.
+    /// A birth within this ground distance (m) of a tentative (lost) track,
+    /// plus `reid_speed` times the time it has been lost, re-identifies that
+    /// track instead of starting a new one. Default 1.5 (CMC5: 13 identities
+    /// for 7 people; 1.0 gives 16).
     pub reid_radius: f64,
+    /// Growth of the re-identification radius (m/s): how far a lost person
+    /// may have walked. Default 0.5, a slow walk.
+    pub reid_speed: f64,
     /// Standard person: ellipsoid half-axes at birth (m). Default [0.3, 0.3, 0.85].
     pub birth_half: [f64; 3],
     /// Birth position std in x, y and z (m). Default [0.3, 0.3, 0.1].
@@ -423,14 +429,15 @@ impl Default for TrackerParams {
             p_detect: 0.95,
             p_detect_min: 0.4,
             occlusion: true,
-            shape_jump_std: 0.5,
-            shape_jump_prob: 0.02,
+            shape_jump_std: 0.3,
+            shape_jump_prob: 0.1,
             sequential_cameras: false,
             birth_bandwidth: 0.4,
             birth_min_cameras: 2,
             birth_min_score: 0.5,
             birth_exclusion: 0.5,
             reid_radius: 1.5,
+            reid_speed: 0.5,
             birth_half: [0.3, 0.3, 0.85],
             birth_pos_std: [0.3, 0.3, 0.1],
             birth_vel_std: 1.0,
@@ -495,8 +502,9 @@ impl Config {
     fn resolve_paths(&mut self) {
         let base = self.base.clone();
         let resolve = |p: &mut PathBuf| {
-            // An empty path means "not given" and must stay empty.
-            if p.is_relative() && !p.as_os_str().is_empty() {
+            // An empty path means "not given" and must stay empty; `-` is
+            // standard input, not a file beside the config.
+            if p.is_relative() && !p.as_os_str().is_empty() && p.as_os_str() != "-" {
                 *p = base.join(&*p);
             }
         };
@@ -649,6 +657,7 @@ impl TrackerParams {
             ("shape_jump_std", self.shape_jump_std),
             ("birth_exclusion", self.birth_exclusion),
             ("reid_radius", self.reid_radius),
+            ("reid_speed", self.reid_speed),
             ("max_missed_seconds", self.max_missed_seconds),
             ("ut_beta", self.ut_beta),
             ("ut_kappa", self.ut_kappa),
@@ -683,12 +692,20 @@ impl TrackerParams {
                 ));
             }
         }
+        if self.p_detect_min > self.p_detect {
+            return Err((
+                "p_detect_min".into(),
+                format!("must not exceed p_detect ({})", self.p_detect),
+            ));
+        }
         if self.birth_min_cameras == 0 {
             return Err(("birth_min_cameras".into(), "must be at least 1".into()));
         }
-        let arrays = [
-            ("birth_half", self.birth_half),
-            ("birth_pos_std", self.birth_pos_std),
+        let arrays: [(&str, &[f64]); 4] = [
+            ("birth_half", &self.birth_half),
+            ("birth_pos_std", &self.birth_pos_std),
+            ("box_std", &self.box_std),
+            ("keypoint_body_std", &self.keypoint_body_std),
         ];
         for (k, a) in arrays {
             if a.iter().any(|v| !(v.is_finite() && *v > 0.0)) {

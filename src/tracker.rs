@@ -12,7 +12,7 @@ use crate::keypoints::{apply_body_prior, initial_keypoints, KeypointInit};
 use crate::lifecycle::{delete_lost, remove_duplicates};
 use crate::motion::{shape_jump, MotionModel, MotionNoise};
 use crate::skeleton::Skeleton;
-use crate::state::{Track, KIN_DIM, KP_DIM};
+use crate::state::{Track, CENTRE, KIN_DIM, KP_DIM};
 use crate::ukf::{UtParams, Weights};
 use crate::update::{update_box, update_floor_contact, update_keypoints, KeypointParams};
 use nalgebra::Vector2;
@@ -290,6 +290,12 @@ impl Tracker {
                     crate::ukf::ukf_update(&mut kin, &inn, &cands[p.candidate].z);
                 }
             }
+            // The boxes can move the new track onto an existing one: then the
+            // group was that person's leftovers, not a new person.
+            let refined = Vector2::new(kin.mean[CENTRE], kin.mean[CENTRE + 1]);
+            if self.near_active(refined) {
+                continue;
+            }
             let keypoints = match &self.skeleton {
                 Some(sk) => {
                     let views: Vec<(&Camera, &crate::frame::Detection)> = chosen
@@ -338,14 +344,22 @@ impl Tracker {
             .any(|t| t.is_active() && Self::floor_distance(t, floor) < self.params.birth_exclusion)
     }
 
-    /// The closest tentative track within the re-identification radius.
+    /// The tentative track that best explains a birth at `floor`: within its
+    /// re-identification radius, which grows with the time it has been lost
+    /// (its person kept walking while the track stood still), and closest
+    /// relative to that radius.
     fn lost_near(&self, floor: Vector2<f64>) -> Option<usize> {
+        let dt = 1.0 / self.params.fps;
         self.tracks
             .iter()
             .enumerate()
             .filter(|(_, t)| !t.is_active())
-            .map(|(i, t)| (i, Self::floor_distance(t, floor)))
-            .filter(|&(_, d)| d < self.params.reid_radius)
+            .map(|(i, t)| {
+                let radius =
+                    self.params.reid_radius + self.params.reid_speed * dt * t.misses as f64;
+                (i, Self::floor_distance(t, floor) / radius)
+            })
+            .filter(|&(_, ratio)| ratio < 1.0)
             .min_by(|a, b| a.1.total_cmp(&b.1))
             .map(|(i, _)| i)
     }
