@@ -425,7 +425,8 @@ impl Config {
     /// Reads, parses and validates a config file; relative paths are
     /// resolved against its folder.
     pub fn load(path: &Path) -> Result<Config> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        // Bad UTF-8 is the user's input (exit 2), not an I/O failure (exit 1).
+        let text = crate::io::read_text(path)?;
         Config::from_toml(&text, path)
     }
 
@@ -437,7 +438,8 @@ impl Config {
     /// Like [`Config::load`], with `key=value` overrides (dotted keys, TOML
     /// values, e.g. `tracker.tau_c=10`) applied before validation.
     pub fn load_with(path: &Path, overrides: &[String]) -> Result<Config> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        // Bad UTF-8 is the user's input (exit 2), not an I/O failure (exit 1).
+        let text = crate::io::read_text(path)?;
         Config::from_toml_with(&text, path, overrides)
     }
 

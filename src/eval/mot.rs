@@ -43,7 +43,8 @@ const TRACKS_HEADER: [&str; 8] = ["frame", "id", "x", "y", "z", "half_x", "half_
 /// Blank lines are skipped. Non-finite numbers, negative half extents and
 /// wrong column counts are errors naming the file, line and field.
 pub fn read_boxes(path: &Path) -> Result<Vec<BoxRow>> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    // Bad UTF-8 is the user's input (exit 2), not an I/O failure (exit 1).
+    let text = crate::io::read_text(path)?;
     let mut lines = text
         .lines()
         .enumerate()

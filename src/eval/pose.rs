@@ -97,7 +97,8 @@ pub struct PoseRow {
 ///
 /// Errors name the file, line and field.
 pub fn read_poses(path: &Path) -> Result<Vec<PoseRow>> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    // Bad UTF-8 is the user's input (exit 2), not an I/O failure (exit 1).
+    let text = crate::io::read_text(path)?;
     let mut lines = text
         .lines()
         .enumerate()
