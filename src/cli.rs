@@ -40,6 +40,8 @@ pub enum Command {
     Demo(DemoArgs),
     /// Track native JSON Lines from stdin, one line of tracks per frame to stdout.
     Stream(StreamArgs),
+    /// Draw SVG pictures of a run: trajectories, OSPA(2) over time, skeletons.
+    Plot(PlotArgs),
 }
 
 /// `track run`.
@@ -248,4 +250,37 @@ pub struct StreamArgs {
     /// No summary line on stderr.
     #[arg(short, long)]
     pub quiet: bool,
+}
+
+/// `track plot`.
+#[derive(Debug, Args)]
+pub struct PlotArgs {
+    /// Tracks to draw: our `tracks.csv` or the MOT world layout.
+    #[arg(long, value_name = "FILE")]
+    pub tracks: PathBuf,
+    /// Poses `frame,id,joint,x,y,z[,observed]`, for skeleton views.
+    #[arg(long, value_name = "FILE")]
+    pub poses: Option<PathBuf>,
+    /// Calibration: camera positions and viewing directions.
+    #[arg(long, value_name = "FILE")]
+    pub cameras: PathBuf,
+    /// Ground truth in the MOT world layout, overlaid dashed.
+    #[arg(long, value_name = "FILE")]
+    pub gt: Option<PathBuf>,
+    /// Also draw OSPA(2) over time against --gt (`ospa.svg`).
+    #[arg(long, requires = "gt")]
+    pub ospa: bool,
+    /// OSPA(2) window, frames.
+    #[arg(long, value_name = "N", default_value_t = 10)]
+    pub window: usize,
+    /// Floor area to outline, metres: `X0,X1,Y0,Y1`.
+    #[arg(long, value_name = "X0,X1,Y0,Y1")]
+    pub area: Option<String>,
+    /// Frames to draw skeletons for (with --poses): `300,400`; default the
+    /// middle frame.
+    #[arg(long, value_name = "F,F,...", value_delimiter = ',')]
+    pub frames: Vec<i64>,
+    /// Output folder (created if needed).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
 }

@@ -1,6 +1,7 @@
 //! One function per subcommand: turn CLI arguments into library calls and
 //! print the results.
 
+use crate::cli::PlotArgs;
 use crate::cli::{
     ConvertArgs, DemoArgs, DistanceArg, EvalArgs, EvalPoseArgs, JointsArg, RunArgs, SimulateArgs,
     StreamArgs,
@@ -273,4 +274,36 @@ fn print_out(text: &str) -> Result<()> {
 
 fn json<T: serde::Serialize>(v: &T) -> Result<String> {
     serde_json::to_string(v).map_err(|e| Error::Internal(format!("JSON encoding failed: {e}")))
+}
+
+/// `track plot`: SVG pictures of a run.
+pub fn plot(args: &PlotArgs) -> Result<()> {
+    let area = match &args.area {
+        None => None,
+        Some(text) => match parse_area(text) {
+            Ok(v) if v.len() == 4 => Some([v[0], v[1], v[2], v[3]]),
+            Ok(_) => {
+                return Err(Error::config(
+                    "<command line>",
+                    "--area",
+                    format!("`{text}` is not X0,X1,Y0,Y1 (metres)"),
+                ))
+            }
+            Err(m) => return Err(Error::config("<command line>", "--area", m)),
+        },
+    };
+    let input = track::plot::PlotInput {
+        tracks: mot::read_boxes(&args.tracks)?,
+        gt: args.gt.as_deref().map(mot::read_boxes).transpose()?,
+        poses: args.poses.as_deref().map(pose::read_poses).transpose()?,
+        cameras: track::io::load_cameras(&args.cameras)?,
+        area,
+        frames: args.frames.clone(),
+        ospa: args.ospa,
+        ospa_window: args.window,
+    };
+    for path in track::plot::run(&input, &args.out)? {
+        eprintln!("{}", path.display());
+    }
+    Ok(())
 }

@@ -22,6 +22,7 @@ pub mod lifecycle;
 pub mod measurement;
 pub mod motion;
 pub mod pipeline;
+pub mod plot;
 pub mod state;
 pub mod stream;
 pub mod tracker;

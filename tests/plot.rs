@@ -1,0 +1,211 @@
+//! `track plot` end to end: simulate a small dataset, track it with the
+//! binary, draw it, and check the pictures are well-formed SVG with one
+//! trajectory per track id.
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const BIN: &str = env!("CARGO_BIN_EXE_track");
+
+fn track(args: &[&str]) -> Output {
+    let out = Command::new(BIN).args(args).output().expect("run track");
+    assert!(
+        out.status.success(),
+        "track {args:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+fn scratch(tag: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("track-plot-{}-{tag}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Well-formed enough for a viewer: one `<svg>` root, closed, every element
+/// opened is closed (the backend writes no CDATA or comments).
+fn assert_well_formed(svg: &str, file: &Path) {
+    assert!(
+        svg.trim_start().starts_with("<svg"),
+        "{}: no <svg> root",
+        file.display()
+    );
+    assert!(
+        svg.trim_end().ends_with("</svg>"),
+        "{}: not closed",
+        file.display()
+    );
+    let mut stack: Vec<String> = Vec::new();
+    let mut rest = svg;
+    while let Some(i) = rest.find('<') {
+        let end = rest[i..].find('>').expect("unterminated tag") + i;
+        let tag = &rest[i + 1..end];
+        if let Some(name) = tag.strip_prefix('/') {
+            assert_eq!(
+                stack.pop().as_deref(),
+                Some(name.trim()),
+                "{}",
+                file.display()
+            );
+        } else if !tag.ends_with('/') && !tag.starts_with('?') && !tag.starts_with('!') {
+            stack.push(tag.split_whitespace().next().unwrap_or("").to_string());
+        }
+        rest = &rest[end + 1..];
+    }
+    assert!(stack.is_empty(), "{}: unclosed {stack:?}", file.display());
+}
+
+fn polylines_of_width(svg: &str, width: u32) -> usize {
+    let needle = format!("stroke-width=\"{width}\"");
+    svg.split("<polyline")
+        .skip(1)
+        .filter(|s| s.split("/>").next().unwrap_or("").contains(&needle))
+        .count()
+}
+
+fn track_ids(csv: &Path) -> BTreeSet<u64> {
+    std::fs::read_to_string(csv)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .filter_map(|l| l.split(',').nth(1)?.parse().ok())
+        .collect()
+}
+
+#[test]
+fn plot_draws_one_path_per_track_and_the_extras() {
+    let dir = scratch("sim");
+    let d = |name: &str| dir.join(name).to_string_lossy().into_owned();
+    track(&[
+        "simulate",
+        "--ring",
+        "4",
+        "--area",
+        "6x6",
+        "--people",
+        "3",
+        "--frames",
+        "60",
+        "--seed",
+        "3",
+        "--keypoints",
+        "body25",
+        "--out",
+        &d(""),
+    ]);
+    track(&["--config", &d("config.toml"), "--quiet"]);
+    // The tracker's poses.csv may hold no rows yet (pose estimation is not
+    // always on); the simulated 3D poses in the estimate layout stand in.
+    let gt_pose = std::fs::read_to_string(dir.join("gt_pose3d.csv")).unwrap();
+    let mut poses = String::from("frame,id,joint,x,y,z,observed\n");
+    for line in gt_pose.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        poses.push_str(&format!(
+            "{},{},{},{},{},{},1\n",
+            f[0], f[1], f[2], f[4], f[5], f[6]
+        ));
+    }
+    std::fs::write(dir.join("poses_in.csv"), poses).unwrap();
+    let out = dir.join("plots");
+    track(&[
+        "plot",
+        "--tracks",
+        &d("tracks.csv"),
+        "--poses",
+        &d("poses_in.csv"),
+        "--cameras",
+        &d("cameras.json"),
+        "--gt",
+        &d("gt_world.txt"),
+        "--ospa",
+        "--area",
+        "0,6,0,6",
+        "--frames",
+        "10,50",
+        "--out",
+        &out.to_string_lossy(),
+    ]);
+    let mut names: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        [
+            "birds_eye.svg",
+            "ospa.svg",
+            "skeleton_10.svg",
+            "skeleton_50.svg"
+        ],
+        "no temporary file may be left behind"
+    );
+    for name in &names {
+        let file = out.join(name);
+        assert_well_formed(&std::fs::read_to_string(&file).unwrap(), &file);
+    }
+    // BODY_25 people: 3 people x 24 limbs, drawn 2 wide (the axes are 1).
+    let skeleton = std::fs::read_to_string(out.join("skeleton_10.svg")).unwrap();
+    assert_eq!(polylines_of_width(&skeleton, 2), 3 * 24);
+    let ids = track_ids(&dir.join("tracks.csv"));
+    assert!(!ids.is_empty());
+    let svg = std::fs::read_to_string(out.join("birds_eye.svg")).unwrap();
+    assert_eq!(
+        polylines_of_width(&svg, track::plot::TRACK_WIDTH),
+        ids.len(),
+        "one trajectory per track id"
+    );
+    // Cameras: a dot and a label each (ring cameras are sim1..sim4).
+    assert_eq!(svg.matches("<circle").count(), 4);
+    for cam in ["sim1", "sim4"] {
+        assert!(
+            svg.contains(&format!("\n{cam}\n")),
+            "camera {cam} is labelled"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn plot_rejects_bad_arguments_with_exit_code_2() {
+    let dir = scratch("bad");
+    let cams = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/io/cameras.json");
+    let tracks = dir.join("tracks.csv");
+    std::fs::write(
+        &tracks,
+        "frame,id,x,y,z,half_x,half_y,half_z\n1,1,0,0,0.9,0.3,0.3,0.9\n",
+    )
+    .unwrap();
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "plot".to_string(),
+            "--tracks".into(),
+            tracks.to_string_lossy().into_owned(),
+            "--cameras".into(),
+            cams.to_string_lossy().into_owned(),
+            "--out".into(),
+            dir.join("out").to_string_lossy().into_owned(),
+        ];
+        args.extend(extra.iter().map(|s| s.to_string()));
+        Command::new(BIN).args(&args).output().unwrap()
+    };
+    let bad_area = run(&["--area", "1,2,3"]);
+    assert_eq!(bad_area.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad_area.stderr).contains("--area"));
+    let no_poses = run(&["--poses", &tracks.to_string_lossy()]);
+    assert_eq!(
+        no_poses.status.code(),
+        Some(2),
+        "a tracks file is not a poses file"
+    );
+    let ok = run(&[]);
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
