@@ -172,6 +172,16 @@ impl Iterator for OpenPoseStream {
         }
         Some(Ok(Frame { number, views }))
     }
+
+    /// Exact: one frame per distinct file number (the progress bar's ETA
+    /// uses it), none after an error.
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        if self.failed {
+            (0, Some(0))
+        } else {
+            self.frames.size_hint()
+        }
+    }
 }
 
 /// Parses one keypoint file into detections.
