@@ -663,12 +663,22 @@ impl TrackSet {
     }
 }
 
+/// `v` with `decimals` decimals, without the sign of a value that rounds to
+/// zero: `-0.00` (from e.g. a MOTA of -0.001) reads as a negative score.
+fn fixed(v: f64, decimals: usize) -> String {
+    let text = format!("{v:.decimals$}");
+    match text.strip_prefix('-') {
+        Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_string(),
+        _ => text,
+    }
+}
+
 /// Aligned two-line table of `scores`, percentages with two decimals.
 pub fn format_table(scores: &MotScores) -> String {
-    let pct = |v: f64| format!("{v:.2}");
+    let pct = |v: f64| fixed(v, 2);
     let cells: Vec<(&str, String)> = vec![
         ("MOTA", pct(scores.mota)),
-        ("MOTP", format!("{:.3}", scores.motp)),
+        ("MOTP", fixed(scores.motp, 3)),
         ("IDF1", pct(scores.idf1)),
         ("IDP", pct(scores.idp)),
         ("IDR", pct(scores.idr)),
@@ -677,7 +687,7 @@ pub fn format_table(scores: &MotScores) -> String {
         ("FP", scores.fp.to_string()),
         ("FN", scores.fn_.to_string()),
         ("IDs", scores.ids.to_string()),
-        ("OSPA2", format!("{:.3}", scores.ospa2)),
+        ("OSPA2", fixed(scores.ospa2, 3)),
         ("frames", scores.frames.to_string()),
         ("GT", format!("{}/{}", scores.gt_ids, scores.gt_rows)),
         ("est", format!("{}/{}", scores.est_ids, scores.est_rows)),
@@ -690,6 +700,15 @@ pub fn format_table(scores: &MotScores) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn negative_zero_prints_as_zero() {
+        assert_eq!(fixed(-0.0, 2), "0.00");
+        assert_eq!(fixed(-0.001, 2), "0.00");
+        assert_eq!(fixed(-0.01, 2), "-0.01");
+        assert_eq!(fixed(f64::NAN, 2), "NaN");
+        assert_eq!(fixed(12.345, 3), "12.345");
+    }
 
     fn row(frame: i64, id: u64, x: f64, y: f64) -> BoxRow {
         BoxRow {
@@ -864,5 +883,26 @@ mod tests {
         for key in ["MOTA", "IDF1", "FP", "FN", "IDs", "OSPA2", "100.00"] {
             assert!(t.contains(key), "{t}");
         }
+    }
+
+    #[test]
+    fn table_is_aligned_and_ends_with_a_newline() {
+        let gt = vec![row(1, 1, 0.0, 0.0), row(2, 1, 0.0, 0.0)];
+        let est = vec![row(1, 5, 5.0, 0.0), row(1, 6, 9.0, 0.0)];
+        let t = format_table(&evaluate(&gt, &est, Distance::Giou, 0.5));
+        assert!(t.ends_with('\n'), "{t:?}");
+        let lines: Vec<&str> = t.lines().collect();
+        assert_eq!(lines.len(), 2, "{t}");
+        // Right-aligned columns: equal line lengths, and every header ends
+        // where its value ends.
+        assert_eq!(lines[0].len(), lines[1].len(), "{t}");
+        let ends = |l: &str| -> Vec<usize> {
+            let b = l.as_bytes();
+            (0..b.len())
+                .filter(|&i| b[i] != b' ' && (i + 1 == b.len() || b[i + 1] == b' '))
+                .collect()
+        };
+        assert_eq!(ends(lines[0]), ends(lines[1]), "{t}");
+        assert!(!t.contains("-0.00"), "{t}");
     }
 }

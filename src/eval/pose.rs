@@ -775,7 +775,18 @@ mod tests {
         assert!(s.mpjpe_mm_per_actor["1"].is_nan());
         assert_eq!(s.frames, 2);
         assert_eq!(s.pcp_per_limb[0].1, 25.0);
-        assert!(format_table(&s).contains("Torso"));
+        let t = format_table(&s);
+        assert!(t.contains("Torso"));
+        assert!(t.ends_with('\n'), "{t:?}");
+        // Each block (actors, limbs) is right-aligned: its lines are equally long.
+        for block in t.split("\n\n") {
+            let lens: Vec<usize> = block
+                .lines()
+                .filter(|l| !l.starts_with("frames:"))
+                .map(str::len)
+                .collect();
+            assert!(lens.windows(2).all(|w| w[0] == w[1]), "{t}");
+        }
     }
 
     #[test]
