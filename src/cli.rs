@@ -40,6 +40,9 @@ pub enum Command {
     Demo(DemoArgs),
     /// Track native JSON Lines from stdin, one line of tracks per frame to stdout.
     Stream(StreamArgs),
+    /// Check a calibration: each camera's centre, direction, floor area seen,
+    /// where the world origin lands, and warnings about units and axes.
+    Cameras(CamerasArgs),
 }
 
 /// `track run`.
@@ -248,4 +251,18 @@ pub struct StreamArgs {
     /// No summary line on stderr.
     #[arg(short, long)]
     pub quiet: bool,
+}
+
+/// `track cameras`.
+#[derive(Debug, Args)]
+pub struct CamerasArgs {
+    /// Config whose `[cameras]` is read.
+    #[arg(short, long, value_name = "FILE")]
+    pub config: PathBuf,
+    /// Override a config value: `--set cameras.scale=0.001` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Print one JSON array instead of the text report.
+    #[arg(long)]
+    pub json: bool,
 }

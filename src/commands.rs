@@ -2,8 +2,8 @@
 //! print the results.
 
 use crate::cli::{
-    ConvertArgs, DemoArgs, DistanceArg, EvalArgs, EvalPoseArgs, JointsArg, RunArgs, SimulateArgs,
-    StreamArgs,
+    CamerasArgs, ConvertArgs, DemoArgs, DistanceArg, EvalArgs, EvalPoseArgs, JointsArg, RunArgs,
+    SimulateArgs, StreamArgs,
 };
 use std::io::{BufReader, Write};
 use std::path::Path;
@@ -253,6 +253,18 @@ pub fn convert(args: &ConvertArgs) -> Result<()> {
     let n = pipeline::convert(&cfg, &args.out)?;
     eprintln!("{}: {n} frames written", args.out.display());
     Ok(())
+}
+
+/// `track cameras`: the calibration sanity report (warnings do not fail).
+pub fn cameras(args: &CamerasArgs) -> Result<()> {
+    let cfg = Config::load_with(&args.config, &args.set)?;
+    let cameras = track::demo::cameras(&cfg)?;
+    let reports = track::camera_report::report(&cameras);
+    if args.json {
+        print_out(&json(&reports)?)
+    } else {
+        print_out(&track::camera_report::format_report(&reports))
+    }
 }
 
 /// Writes to stdout; a closed pipe (`track eval | head -1`) is not an error,

@@ -45,14 +45,78 @@ pub struct Config {
     pub source: PathBuf,
 }
 
-/// `[cameras]`: the calibration file.
+/// `[cameras]`: the calibration file and how to read it (see
+/// [`crate::io::calibrations`] and `docs/formats.md`).
 #[derive(Debug, Clone, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct CamerasConfig {
-    /// JSON with a `cameras` array (`P`, or `K`, `R`, `t`). Empty when not
-    /// given (allowed only with `[simulation]`).
+    /// The calibration: our JSON, an EasyMocap folder or `intri.yml`, an
+    /// anipose `calibration.toml`, a Panoptic or VoxelPose JSON. Empty when
+    /// not given (allowed only with `[simulation]`).
     #[serde(default)]
     pub file: PathBuf,
+    /// `json`, `opencv`, `anipose`, `panoptic` or `voxelpose`. Default:
+    /// detected from the file.
+    #[serde(default)]
+    pub format: Option<crate::io::CalibrationFormat>,
+    /// Metres per unit of the file's world. Default: the format's (Panoptic
+    /// 0.01, VoxelPose 0.001, others 1).
+    #[serde(default)]
+    pub scale: Option<f64>,
+    /// Our x, y, z axes in the file's signed axes, e.g. `"x,z,-y"`.
+    /// Default: the format's (Panoptic `"x,z,-y"`, others `"x,y,z"`).
+    #[serde(default)]
+    pub axes: Option<String>,
+    /// `[width, height]` in pixels for formats that do not store it.
+    /// Default: twice the principal point.
+    #[serde(default)]
+    pub image_size: Option<[f64; 2]>,
+    /// Cameras to use, in this order. Default: all, in the file's order.
+    #[serde(default)]
+    pub names: Vec<String>,
+}
+
+impl CamerasConfig {
+    /// The reader options these keys describe; fails on bad `axes`.
+    pub fn options(&self) -> std::result::Result<crate::io::CalibrationOptions, (String, String)> {
+        let axes = self
+            .axes
+            .as_deref()
+            .map(crate::io::calibrations::parse_axes)
+            .transpose()
+            .map_err(|m| ("cameras.axes".to_string(), m))?;
+        if let Some(s) = self.scale {
+            if !(s.is_finite() && s > 0.0) {
+                return Err((
+                    "cameras.scale".into(),
+                    format!("{s} is not a positive number of metres per unit"),
+                ));
+            }
+        }
+        if let Some([w, h]) = self.image_size {
+            if !(w.is_finite() && h.is_finite() && w > 0.0 && h > 0.0) {
+                return Err((
+                    "cameras.image_size".into(),
+                    "must be [width, height] in positive pixels".into(),
+                ));
+            }
+        }
+        Ok(crate::io::CalibrationOptions {
+            format: self.format,
+            scale: self.scale,
+            axes,
+            image_size: self.image_size,
+            names: self.names.clone(),
+        })
+    }
+
+    /// Loads the calibration these keys describe.
+    pub fn load(&self, source: &Path) -> Result<Vec<crate::camera::Camera>> {
+        let opts = self
+            .options()
+            .map_err(|(k, m)| Error::config(source, k, m))?;
+        crate::io::load_calibration(&self.file, &opts)
+    }
 }
 
 /// `[detections]`: where detections come from and what is kept.
@@ -78,6 +142,16 @@ pub struct DetectionsConfig {
     /// OpenPose: people with fewer found keypoints are dropped. Default 5.
     #[serde(default = "default_min_keypoints")]
     pub min_keypoints: usize,
+    /// AlphaPose, MMPose, EasyMocap: added to every frame number read.
+    /// Default 0 (numbers as in the files); MMPose's inferencer counts
+    /// `frame_id` from 0, its demo from 1.
+    #[serde(default)]
+    pub frame_offset: i64,
+    /// AlphaPose: `"digits"` (the last digits of `image_id`, `000300.jpg`
+    /// -> 300) or `"order"` (0-based order of first appearance). Default
+    /// `"digits"`.
+    #[serde(default)]
+    pub frame_rule: crate::io::FrameRule,
 }
 
 impl Default for DetectionsConfig {
@@ -89,6 +163,8 @@ impl Default for DetectionsConfig {
             min_score: default_min_score(),
             keypoints: KeypointSpec::default(),
             min_keypoints: default_min_keypoints(),
+            frame_offset: 0,
+            frame_rule: crate::io::FrameRule::default(),
         }
     }
 }
@@ -213,10 +289,16 @@ pub enum KeypointSpec {
 #[derive(Debug, Clone, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct OutputConfig {
-    /// Tracks CSV `frame,id,x,y,z,half_x,half_y,half_z`.
+    /// Tracks: CSV `frame,id,x,y,z,half_x,half_y,half_z`, or with `format =
+    /// "mot"` the MOT world layout.
     pub tracks: Option<PathBuf>,
-    /// Poses CSV `frame,id,joint,x,y,z,observed`.
+    /// Poses: CSV `frame,id,joint,x,y,z,observed`, or with `format =
+    /// "easymocap"` a folder of `<frame:06d>.json` keypoints3d files.
     pub poses: Option<PathBuf>,
+    /// `"csv"`, `"mot"` or `"easymocap"` (see [`crate::io::exports`]).
+    /// Default `"csv"`.
+    #[serde(default)]
+    pub format: crate::io::OutputFormat,
 }
 
 /// `[area]`: a rectangle (`x`, `y`) or a polygon (`polygon`) on the floor.
@@ -495,18 +577,18 @@ impl Config {
             if self.detections.format.is_empty() {
                 return err(
                     "detections.format",
-                    "missing: give \"motchallenge\", \"openpose\" or \"jsonl\" (only a config with [simulation] may leave it out)",
+                    "missing: give \"motchallenge\", \"openpose\", \"jsonl\", \"alphapose\", \"mmpose\" or \"easymocap\" (only a config with [simulation] may leave it out)",
                 );
             }
-            if !["motchallenge", "openpose", "jsonl"].contains(&self.detections.format.as_str()) {
-                return err(
-                    "detections.format",
-                    "must be one of \"motchallenge\", \"openpose\", \"jsonl\"",
-                );
+            if let Err(m) = self.detections.format.parse::<crate::io::DetectionFormat>() {
+                return err("detections.format", &m);
             }
             if self.detections.paths.is_empty() {
                 return err("detections.paths", "lists no file");
             }
+        }
+        if let Err((k, m)) = self.cameras.options() {
+            return err(&k, &m);
         }
         if !(0.0..=1.0).contains(&self.detections.min_score) {
             return err("detections.min_score", "must be in [0, 1]");

@@ -14,7 +14,6 @@ use crate::config::{Config, SimulationConfig};
 use crate::error::{Error, Result};
 use crate::eval::mot::{self, BoxRow, Distance, MotScores};
 use crate::frame::Frame;
-use crate::io;
 use crate::pipeline::{self, RunOptions, RunSummary};
 use crate::sim::{self, SimConfig, Truth};
 use crate::skeleton::Skeleton;
@@ -53,7 +52,7 @@ pub fn cameras(cfg: &Config) -> Result<Vec<Camera>> {
             let ring = s.ring.unwrap_or(SimulationConfig::DEFAULT_RING);
             Ok(sim::ring_cameras(ring, x1 - x0, y1 - y0))
         }
-        _ => io::load_cameras(&cfg.cameras.file),
+        _ => cfg.cameras.load(&cfg.source),
     }
 }
 

@@ -3,6 +3,7 @@
 //! The tracker is a single-hypothesis, per-camera-assignment approximation of
 //! the multi-sensor GLMB filter.
 pub mod camera;
+pub mod camera_report;
 pub mod error;
 pub mod eval;
 pub mod frame;

@@ -28,6 +28,7 @@ fn dispatch(cli: Cli) -> track::Result<()> {
         Some(Command::Simulate(args)) => commands::simulate(&args),
         Some(Command::Demo(args)) => commands::demo(&args),
         Some(Command::Stream(args)) => commands::stream(&args),
+        Some(Command::Cameras(args)) => commands::cameras(&args),
     }
 }
 

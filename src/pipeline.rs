@@ -5,7 +5,7 @@ use crate::camera::Camera;
 use crate::config::{Config, KeypointSpec};
 use crate::error::{Error, Result};
 use crate::frame::{Frame, TrackEstimate};
-use crate::io::{self, DetectionFormat, PoseCsvWriter, ReadOptions, TrackCsvWriter};
+use crate::io::{self, DetectionFormat, ReadOptions};
 use crate::skeleton::Skeleton;
 use crate::tracker::{Stats, Tracker};
 use std::collections::BTreeSet;
@@ -58,6 +58,8 @@ pub fn read_options(cfg: &Config) -> ReadOptions {
     ReadOptions {
         min_keypoints: cfg.detections.min_keypoints,
         keypoint_min_score: cfg.tracker.keypoint_min_score,
+        frame_offset: cfg.detections.frame_offset,
+        frame_rule: cfg.detections.frame_rule,
         ..ReadOptions::default()
     }
 }
@@ -88,6 +90,20 @@ pub fn camera_off_schedule(cfg: &Config, cameras: &[Camera]) -> Result<Vec<(usiz
         .collect()
 }
 
+/// Moves every detection of `frame` into its camera's ideal pinhole image
+/// ([`Camera::undistort_detection`]); cameras without distortion are
+/// untouched.
+pub fn undistort_frame(frame: &mut Frame, cameras: &[Camera]) {
+    for (cam, view) in cameras.iter().zip(frame.views.iter_mut()) {
+        if cam.distortion.is_none() {
+            continue;
+        }
+        for det in view.iter_mut().flatten() {
+            cam.undistort_detection(det);
+        }
+    }
+}
+
 /// Switches off the scheduled cameras in `frame`.
 pub fn apply_camera_off(frame: &mut Frame, schedule: &[(usize, i64, i64)]) {
     for &(c, from, to) in schedule {
@@ -106,7 +122,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunSummary> {
     if cfg.simulation.is_some() {
         return crate::demo::run(cfg, opts).map(|d| d.run);
     }
-    let cameras = io::load_cameras(&cfg.cameras.file)?;
+    let cameras = cfg.cameras.load(&cfg.source)?;
     let format = detection_format(cfg)?;
     let frames = io::open_detections(format, &cfg.detections.paths, &cameras, &read_options(cfg))?;
     let source = cfg.detections.paths[0].clone();
@@ -172,18 +188,11 @@ pub fn track_frames(
     let start = Instant::now();
     let schedule = camera_off_schedule(cfg, &cameras)?;
     let expected = expected_keypoints(&cfg.detections.keypoints);
-    let mut tracks_out = cfg
-        .output
-        .tracks
-        .as_deref()
-        .map(TrackCsvWriter::create)
-        .transpose()?;
-    let mut poses_out = cfg
-        .output
-        .poses
-        .as_deref()
-        .map(PoseCsvWriter::create)
-        .transpose()?;
+    let (mut tracks_out, mut poses_out) = io::create_writers(
+        cfg.output.format,
+        cfg.output.tracks.as_deref(),
+        cfg.output.poses.as_deref(),
+    )?;
     let mut tracker = Tracker::new(
         &cfg.tracker,
         cfg.detections.min_score,
@@ -195,6 +204,9 @@ pub fn track_frames(
     let (mut rows, mut busy) = (0usize, Duration::ZERO);
     for frame in frames {
         let mut frame = frame?;
+        // Detections come in the real (distorted) image; the tracker's
+        // camera model is a pure pinhole, so undistort them first.
+        undistort_frame(&mut frame, tracker.cameras());
         check_keypoints(&frame, expected, tracker.cameras(), source)?;
         apply_camera_off(&mut frame, &schedule);
         let t0 = Instant::now();
@@ -294,7 +306,7 @@ pub fn convert(cfg: &Config, out: &Path) -> Result<usize> {
             let (cameras, frames) = crate::demo::frames(cfg)?;
             (cameras, Box::new(frames))
         } else {
-            let cameras = io::load_cameras(&cfg.cameras.file)?;
+            let cameras = cfg.cameras.load(&cfg.source)?;
             let format = detection_format(cfg)?;
             let frames =
                 io::open_detections(format, &cfg.detections.paths, &cameras, &read_options(cfg))?;

@@ -104,6 +104,7 @@ where
     for frame in frames {
         let mut frame = frame?;
         let t0 = Instant::now();
+        crate::pipeline::undistort_frame(&mut frame, tracker.cameras());
         check_keypoints(&frame, expected, tracker.cameras(), source)?;
         apply_camera_off(&mut frame, &schedule);
         let estimates = tracker.step(&frame);

@@ -4,7 +4,12 @@
 //! pixels) or intrinsics `K` (3x3) with the world -> camera rotation `R`
 //! (3x3) and translation `t` (3), `x_cam = R X + t`. Matrices are lists of
 //! rows. Keys other than these are ignored (the shared files carry notes such
-//! as `"units"` and `"room"`), but the listed ones are required.
+//! as `"units"` and `"room"`), but the listed ones are required. A `K`/`R`/`t`
+//! camera may add lens distortion: `"dist"` (OpenCV `k1 k2 p1 p2 [k3]`, or
+//! `k1..k4` with `"fisheye": true`).
+//!
+//! This module reads our own format only; [`super::calibrations`] detects
+//! and reads the other tools' formats and is what callers normally use.
 
 use std::collections::HashSet;
 use std::path::Path;
@@ -12,8 +17,9 @@ use std::path::Path;
 use nalgebra::{Matrix3, Vector3};
 use serde::Deserialize;
 
+use super::calibrations::WorldTransform;
 use super::{json_error, read_text};
-use crate::camera::Camera;
+use crate::camera::{Camera, Distortion};
 use crate::error::{Error, Result};
 
 #[derive(Deserialize)]
@@ -35,6 +41,9 @@ struct RawCamera {
     #[serde(rename = "R")]
     r: Option<Vec<Vec<f64>>>,
     t: Option<Vec<f64>>,
+    dist: Option<Vec<f64>>,
+    #[serde(default)]
+    fisheye: bool,
 }
 
 /// Reads `{"cameras": [{"name","width","height", "P" (3x4) | "K"(3x3),"R"(3x3),"t"(3)}]}`.
@@ -45,6 +54,12 @@ struct RawCamera {
 /// two cameras share a name, or the list is empty. Errors name the camera
 /// (by index and name) and the field.
 pub fn load_cameras(path: &Path) -> Result<Vec<Camera>> {
+    load_json_with(path, &WorldTransform::default())
+}
+
+/// Like [`load_cameras`], with the file's world mapped to ours by `world`
+/// (a unit scale and an axis permutation).
+pub fn load_json_with(path: &Path, world: &WorldTransform) -> Result<Vec<Camera>> {
     let text = read_text(path)?;
     let raw: RawFile =
         serde_json::from_str(&text).map_err(|e| json_error(path, "calibration", &e))?;
@@ -90,8 +105,13 @@ pub fn load_cameras(path: &Path) -> Result<Vec<Camera>> {
                 return Err(at("has neither `P` nor `K`, `R` and `t`".into()));
             }
             (Some(p), false) => {
+                if rc.dist.is_some() {
+                    return Err(at(
+                        "`dist` needs the intrinsics: give K, R and t rather than P".into(),
+                    ));
+                }
                 let p = matrix::<3, 4>(p, "P").map_err(at)?;
-                Camera::from_projection(&rc.name, rc.width, rc.height, p)
+                Camera::from_projection(&rc.name, rc.width, rc.height, world.apply_p(&p))
             }
             (None, true) => {
                 let k =
@@ -112,7 +132,18 @@ pub fn load_cameras(path: &Path) -> Result<Vec<Camera>> {
                 if !t.iter().all(|v| v.is_finite()) {
                     return Err(at("`t` has a non-finite entry".into()));
                 }
-                Camera::from_krt(&rc.name, rc.width, rc.height, &k, &r, &t)
+                let (r, t) = world.apply_rt(&r, &t);
+                let dist = match (&rc.dist, rc.fisheye) {
+                    (None, _) => None,
+                    (Some(d), false) => Some(Distortion::radial_tangential(d)),
+                    (Some(d), true) => Some(Distortion::fisheye(d)),
+                };
+                let dist = dist.transpose().map_err(|m| at(format!("`dist`: {m}")))?;
+                Camera::from_krt(&rc.name, rc.width, rc.height, &k, &r, &t).and_then(|c| match dist
+                {
+                    Some(d) => c.with_distortion(d),
+                    None => Ok(c),
+                })
             }
         };
         cameras.push(camera.map_err(at)?);
@@ -121,7 +152,7 @@ pub fn load_cameras(path: &Path) -> Result<Vec<Camera>> {
 }
 
 /// Converts a list of rows into an `R x C` matrix, naming `key` on failure.
-fn matrix<const R: usize, const C: usize>(
+pub(crate) fn matrix<const R: usize, const C: usize>(
     rows: &[Vec<f64>],
     key: &str,
 ) -> std::result::Result<nalgebra::SMatrix<f64, R, C>, String> {

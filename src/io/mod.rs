@@ -7,12 +7,19 @@
 //! that was not found) pass through untouched: judging them is the tracker's
 //! business, not the reader's.
 //!
-//! - [`cameras`]: calibration files (`P`, or `K`, `R`, `t`).
+//! - [`calibrations`]: every calibration format, detected or named;
+//!   [`cameras`] (ours: `P`, or `K`, `R`, `t`) and [`opencv_yaml`]
+//!   (OpenCV FileStorage, EasyMocap) are two of them.
 //! - [`motchallenge`]: MOTChallenge `det.txt` boxes, one file per camera.
 //! - [`openpose`]: OpenPose `*_keypoints.json`, one folder per camera.
+//! - [`alphapose`]: AlphaPose `alphapose-results.json`, one file per camera.
+//! - [`mmpose`]: MMPose / RTMPose prediction JSON, one file or folder per camera.
+//! - [`easymocap`]: EasyMocap `annots/<camera>/<frame>.json`, one folder per camera.
 //! - [`jsonl`]: the native line-per-camera-frame format (files and stdin),
 //!   and its writer.
-//! - [`output`]: atomic output files and the CSV result writers.
+//! - [`output`]: atomic output files and the CSV result writers;
+//!   [`exports`]: the MOT and EasyMocap result writers, and the choice
+//!   between them.
 
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -22,15 +29,22 @@ use serde::{Deserialize, Serialize};
 
 use crate::camera::Camera;
 use crate::error::{Error, Result};
-use crate::frame::Frame;
+use crate::frame::{Detection, Frame};
 
+pub mod alphapose;
+pub mod calibrations;
 pub mod cameras;
+pub mod easymocap;
+pub mod exports;
 pub mod jsonl;
+pub mod mmpose;
 pub mod motchallenge;
+pub mod opencv_yaml;
 pub mod openpose;
 pub mod output;
 
-pub use cameras::load_cameras;
+pub use calibrations::{load_calibration, load_cameras, CalibrationFormat, CalibrationOptions};
+pub use exports::{create_writers, OutputFormat, ResultWriter};
 pub use jsonl::{frames_from_reader, JsonlWriter};
 pub use output::{AtomicFile, PoseCsvWriter, TrackCsvWriter};
 
@@ -44,6 +58,12 @@ pub enum DetectionFormat {
     OpenPose,
     /// The native JSON-lines format, one file for all cameras.
     Jsonl,
+    /// AlphaPose `alphapose-results.json`, one file per camera.
+    AlphaPose,
+    /// MMPose / RTMPose predictions, one file or folder per camera.
+    MmPose,
+    /// EasyMocap `annots/<camera>` folders, one per camera.
+    EasyMocap,
 }
 
 impl DetectionFormat {
@@ -53,8 +73,21 @@ impl DetectionFormat {
             DetectionFormat::MotChallenge => "motchallenge",
             DetectionFormat::OpenPose => "openpose",
             DetectionFormat::Jsonl => "jsonl",
+            DetectionFormat::AlphaPose => "alphapose",
+            DetectionFormat::MmPose => "mmpose",
+            DetectionFormat::EasyMocap => "easymocap",
         }
     }
+
+    /// Every format, in the order they are listed to users.
+    pub const ALL: [DetectionFormat; 6] = [
+        DetectionFormat::MotChallenge,
+        DetectionFormat::OpenPose,
+        DetectionFormat::Jsonl,
+        DetectionFormat::AlphaPose,
+        DetectionFormat::MmPose,
+        DetectionFormat::EasyMocap,
+    ];
 }
 
 impl fmt::Display for DetectionFormat {
@@ -66,17 +99,19 @@ impl fmt::Display for DetectionFormat {
 impl FromStr for DetectionFormat {
     type Err = String;
 
-    /// Parses `motchallenge`, `openpose` or `jsonl` (exact, lower case, like
-    /// the serde names, so the command line and config files agree).
+    /// Parses a [`DetectionFormat::name`] (exact, lower case, like the serde
+    /// names, so the command line and config files agree).
     fn from_str(s: &str) -> std::result::Result<Self, String> {
-        match s {
-            "motchallenge" => Ok(DetectionFormat::MotChallenge),
-            "openpose" => Ok(DetectionFormat::OpenPose),
-            "jsonl" => Ok(DetectionFormat::Jsonl),
-            other => Err(format!(
-                "unknown detection format `{other}`: expected motchallenge, openpose or jsonl"
-            )),
-        }
+        DetectionFormat::ALL
+            .into_iter()
+            .find(|f| f.name() == s)
+            .ok_or_else(|| {
+                let names: Vec<&str> = DetectionFormat::ALL.iter().map(|f| f.name()).collect();
+                format!(
+                    "unknown detection format `{s}`: expected one of {}",
+                    names.join(", ")
+                )
+            })
     }
 }
 
@@ -99,6 +134,25 @@ pub struct ReadOptions {
     /// Keypoints with score below this count as not found when building the
     /// box (a score of 0 is never found, whatever this is).
     pub keypoint_min_score: f64,
+    /// AlphaPose, MMPose, EasyMocap: added to every frame number read, e.g.
+    /// 1 to number MMPose's 0-based `frame_id` like 1-based sources.
+    pub frame_offset: i64,
+    /// AlphaPose: how a frame number comes from `image_id`.
+    pub frame_rule: FrameRule,
+}
+
+/// How AlphaPose's `image_id` becomes a frame number.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FrameRule {
+    /// The last run of decimal digits in the name without its extension
+    /// (`000300.jpg` -> 300, `cam2_frame12.png` -> 12); an integer id is
+    /// taken as it is. A name without digits is an error.
+    #[default]
+    Digits,
+    /// The 0-based position of the id among the file's distinct ids in
+    /// order of first appearance (for names that carry no frame number).
+    Order,
 }
 
 impl Default for ReadOptions {
@@ -122,6 +176,8 @@ impl Default for ReadOptions {
             pad_bottom: 0.03,
             pad_side: 0.10,
             keypoint_min_score: 0.1,
+            frame_offset: 0,
+            frame_rule: FrameRule::Digits,
         }
     }
 }
@@ -187,7 +243,78 @@ pub fn open_detections(
         DetectionFormat::MotChallenge => motchallenge::open(paths, cameras),
         DetectionFormat::OpenPose => openpose::open(paths, cameras, opts),
         DetectionFormat::Jsonl => jsonl::open(paths, cameras),
+        DetectionFormat::AlphaPose => alphapose::open(paths, cameras, opts),
+        DetectionFormat::MmPose => mmpose::open(paths, cameras, opts),
+        DetectionFormat::EasyMocap => easymocap::open(paths, cameras, opts),
     }
+}
+
+/// One camera's detections grouped by frame number.
+pub(crate) type ByFrame = std::collections::BTreeMap<i64, Vec<Detection>>;
+
+/// A stream over the union of the frame numbers of whole-file readers, in
+/// which every camera is on (these formats cannot say "camera off": a frame
+/// without entries is a frame in which the detector found nobody).
+pub(crate) fn grouped_stream(mut per_camera: Vec<ByFrame>) -> FrameStream {
+    let mut numbers: Vec<i64> = per_camera.iter().flat_map(|m| m.keys().copied()).collect();
+    numbers.sort_unstable();
+    numbers.dedup();
+    Box::new(numbers.into_iter().map(move |number| {
+        let views = per_camera
+            .iter_mut()
+            .map(|m| Some(m.remove(&number).unwrap_or_default()))
+            .collect();
+        Ok(Frame { number, views })
+    }))
+}
+
+/// The last run of decimal digits in `name` (without its extension):
+/// `None` when it has none, `Some(Err)` when it overflows.
+pub(crate) fn last_digits(name: &str) -> Option<std::result::Result<i64, String>> {
+    let stem = match name.rfind('.') {
+        Some(i) if i > 0 => &name[..i],
+        _ => name,
+    };
+    let end = stem.rfind(|c: char| c.is_ascii_digit())? + 1;
+    let start = stem[..end]
+        .rfind(|c: char| !c.is_ascii_digit())
+        .map_or(0, |i| i + 1);
+    Some(
+        stem[start..end]
+            .parse::<i64>()
+            .map_err(|_| format!("frame number `{}` is too large", &stem[start..end])),
+    )
+}
+
+/// Adds the configured offset to a frame number, failing on overflow.
+pub(crate) fn offset_frame(number: i64, opts: &ReadOptions) -> std::result::Result<i64, String> {
+    number.checked_add(opts.frame_offset).ok_or_else(|| {
+        format!(
+            "frame {number} + frame_offset {} overflows",
+            opts.frame_offset
+        )
+    })
+}
+
+/// Checks `[x, y, score]` keypoints for finiteness and the sequence-wide
+/// count; `first` remembers the first count and where it came from.
+pub(crate) fn check_keypoints(
+    kps: &[[f64; 3]],
+    first: &mut Option<(usize, String)>,
+    here: &str,
+) -> std::result::Result<(), String> {
+    if let Some(j) = kps.iter().position(|k| !k.iter().all(|v| v.is_finite())) {
+        return Err(format!("keypoint {j} is not finite"));
+    }
+    match first {
+        None => *first = Some((kps.len(), here.to_string())),
+        Some((k, at)) if *k != kps.len() => return Err(format!(
+            "has {} keypoints, but {at} has {k}: the count must be the same for the whole sequence",
+            kps.len()
+        )),
+        Some(_) => {}
+    }
+    Ok(())
 }
 
 /// Checks that one path was given per camera, naming both counts.
@@ -299,11 +426,7 @@ mod tests {
 
     #[test]
     fn format_names_round_trip() {
-        for f in [
-            DetectionFormat::MotChallenge,
-            DetectionFormat::OpenPose,
-            DetectionFormat::Jsonl,
-        ] {
+        for f in DetectionFormat::ALL {
             assert_eq!(f.to_string().parse::<DetectionFormat>(), Ok(f));
             let json = serde_json::to_string(&f).unwrap();
             assert_eq!(json, format!("\"{}\"", f.name()));

@@ -115,6 +115,21 @@ impl Drop for AtomicFile {
     }
 }
 
+/// A fresh number for a temporary name (unique within the process).
+pub(crate) fn next_temp_number() -> u64 {
+    TEMP_COUNTER.fetch_add(1, Ordering::Relaxed)
+}
+
+/// Checks frame order, unique ids and finiteness for any result writer;
+/// returns the tracks sorted by id.
+pub(crate) fn check_frame<'a>(
+    last_frame: &mut Option<i64>,
+    frame: i64,
+    tracks: &'a [TrackEstimate],
+) -> Result<Vec<&'a TrackEstimate>> {
+    check_tracks(last_frame, frame, tracks)
+}
+
 /// Checks frame order and finiteness shared by both CSV writers.
 fn check_tracks<'a>(
     last_frame: &mut Option<i64>,
