@@ -308,10 +308,12 @@ pub(crate) fn check_keypoints(
     }
     match first {
         None => *first = Some((kps.len(), here.to_string())),
-        Some((k, at)) if *k != kps.len() => return Err(format!(
+        Some((k, at)) if *k != kps.len() => {
+            return Err(format!(
             "has {} keypoints, but {at} has {k}: the count must be the same for the whole sequence",
             kps.len()
-        )),
+        ))
+        }
         Some(_) => {}
     }
     Ok(())

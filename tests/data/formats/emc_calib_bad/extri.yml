@@ -1,0 +1,14 @@
+%YAML:1.0
+---
+names:
+  - "A"
+R_A: !!opencv-matrix
+  rows: 3
+  cols: 1
+  dt: d
+  data: [ 1.5707963267948966, 0., 0. ]
+T_A: !!opencv-matrix
+  rows: 3
+  cols: 1
+  dt: d
+  data: [ 0., 1.5 ]
