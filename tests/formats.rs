@@ -665,3 +665,52 @@ fn assert_same_frame(a: &Frame, b: &Frame, what: &str) {
         }
     }
 }
+
+// ---------- config keys ----------
+
+#[test]
+fn config_keys_for_formats_parse_and_bad_values_are_named() {
+    let text = r#"
+[cameras]
+file = "panoptic.json"
+format = "panoptic"
+scale = 0.01
+axes = "x,z,-y"
+names = ["00_00"]
+[detections]
+format = "alphapose"
+paths = ["a.json"]
+frame_offset = 1
+frame_rule = "order"
+[output]
+format = "mot"
+tracks = "t.txt"
+"#;
+    let path = fixture("config.toml");
+    let cfg = track::config::Config::from_toml(text, &path).unwrap();
+    assert_eq!(cfg.output.format, io::OutputFormat::Mot);
+    assert_eq!(cfg.detections.frame_offset, 1);
+    assert_eq!(cfg.cameras.format, Some(CalibrationFormat::Panoptic));
+    let cams = cfg.cameras.load(&cfg.source).unwrap();
+    assert!((cams[0].centre - Vector3::new(0.0, -5.0, 1.5)).norm() < 1e-9);
+    let opts = track::pipeline::read_options(&cfg);
+    assert_eq!(
+        (opts.frame_offset, opts.frame_rule),
+        (1, io::FrameRule::Order)
+    );
+
+    for (from, to, key) in [
+        ("axes = \"x,z,-y\"", "axes = \"x,z,y\"", "cameras.axes"),
+        ("scale = 0.01", "scale = -1", "cameras.scale"),
+        (
+            "format = \"alphapose\"",
+            "format = \"alphapos\"",
+            "detections.format",
+        ),
+        ("format = \"mot\"", "format = \"motx\"", "format"),
+        ("frame_offset = 1", "frame_ofset = 1", "frame_ofset"),
+    ] {
+        let e = track::config::Config::from_toml(&text.replace(from, to), &path).unwrap_err();
+        assert!(e.to_string().contains(key), "{e}");
+    }
+}

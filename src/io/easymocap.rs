@@ -185,9 +185,9 @@ fn read_frame_file(
         let mean_kp = || kps.iter().map(|k| k[2]).sum::<f64>() / kps.len().max(1) as f64;
         let det = match a.bbox {
             Some(b) => {
-                let (l, t, r, bo, conf) = match b.as_slice() {
-                    &[l, t, r, bo] => (l, t, r, bo, None),
-                    &[l, t, r, bo, c] => (l, t, r, bo, Some(c)),
+                let (l, t, r, bo, conf) = match *b.as_slice() {
+                    [l, t, r, bo] => (l, t, r, bo, None),
+                    [l, t, r, bo, c] => (l, t, r, bo, Some(c)),
                     _ => {
                         return Err(at(format!(
                             "`bbox` has {} values, expected [left, top, right, bottom, conf]",

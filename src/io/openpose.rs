@@ -282,6 +282,7 @@ mod tests {
             pad_bottom: 0.0,
             pad_side: 0.5,
             keypoint_min_score: 0.2,
+            ..ReadOptions::default()
         }
     }
 
