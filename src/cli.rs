@@ -42,6 +42,9 @@ pub enum Command {
     Stream(StreamArgs),
     /// Draw SVG pictures of a run: trajectories, OSPA(2) over time, skeletons.
     Plot(PlotArgs),
+    /// Check a calibration: each camera's centre, direction, floor area seen,
+    /// where the world origin lands, and warnings about units and axes.
+    Cameras(CamerasArgs),
 }
 
 /// `track run`.
@@ -283,4 +286,18 @@ pub struct PlotArgs {
     /// Output folder (created if needed).
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
+}
+
+/// `track cameras`.
+#[derive(Debug, Args)]
+pub struct CamerasArgs {
+    /// Config whose `[cameras]` is read.
+    #[arg(short, long, value_name = "FILE")]
+    pub config: PathBuf,
+    /// Override a config value: `--set cameras.scale=0.001` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Print one JSON array instead of the text report.
+    #[arg(long)]
+    pub json: bool,
 }

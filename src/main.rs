@@ -29,6 +29,7 @@ fn dispatch(cli: Cli) -> track::Result<()> {
         Some(Command::Demo(args)) => commands::demo(&args),
         Some(Command::Stream(args)) => commands::stream(&args),
         Some(Command::Plot(args)) => commands::plot(&args),
+        Some(Command::Cameras(args)) => commands::cameras(&args),
     }
 }
 
