@@ -9,11 +9,10 @@
 use crate::camera::Camera;
 use crate::frame::Detection;
 use crate::lap;
-use crate::measurement::{box_measurement, project_box, BoxVector};
-use crate::motion::shape_jump;
-use crate::state::{Gaussian, Track, KIN_DIM};
-use crate::ukf::{unscented_innovation, Innovation, Weights};
-use nalgebra::{Matrix4, Vector2};
+use crate::measurement::{box_measurement, project_box, project_box_of, BoxVector, BOX_STATE};
+use crate::state::{Gaussian, Track, KIN_DIM, SHAPE};
+use crate::ukf::{unscented_innovation_marginal_slr, Innovation, Weights};
+use nalgebra::{Matrix4, Matrix4x6, Matrix6x4, Vector2, Vector6};
 
 /// Innovation of a track's box in one camera.
 pub type BoxInnovation = Innovation<KIN_DIM, 4>;
@@ -101,12 +100,59 @@ pub fn box_innovation(
     weights: &Weights,
     p: &AssocParams,
 ) -> Option<BoxInnovation> {
+    box_prediction(kin, camera, weights, p).map(|(inn, _)| inn)
+}
+
+/// [`box_innovation`] with the box's regression Jacobian on [`BOX_STATE`].
+fn box_prediction(
+    kin: &Gaussian<KIN_DIM>,
+    camera: &Camera,
+    weights: &Weights,
+    p: &AssocParams,
+) -> Option<(BoxInnovation, Matrix4x6<f64>)> {
     let z0 = project_box(camera, &kin.mean)?;
     if !box_overlaps_image(&z0, camera) {
         return None;
     }
     let r = box_noise(&z0, p);
-    unscented_innovation(kin, weights, &r, |x| project_box(camera, x))
+    unscented_innovation_marginal_slr(kin, &BOX_STATE, weights, &r, |x| project_box_of(camera, x))
+}
+
+/// The innovation under the shape-change mode, from the normal one: the
+/// mode adds `extra` (a diagonal over [`BOX_STATE`], see
+/// [`shape_jump_extra`]) to the state covariance, which through the
+/// regression Jacobian `J` adds `J extra J^T` to `S` and `extra J^T` to the
+/// cross covariance. No second unscented transform: this halved the cost of
+/// association at no measurable loss on CMC.
+pub fn jump_innovation(
+    normal: &BoxInnovation,
+    jac: &Matrix4x6<f64>,
+    extra: &Vector6<f64>,
+) -> Option<BoxInnovation> {
+    let e_jt = Matrix6x4::from_fn(|i, j| extra[i] * jac[(j, i)]);
+    let s = normal.s + jac * e_jt;
+    let mut pxz = normal.pxz;
+    for (i, &row) in BOX_STATE.iter().enumerate() {
+        for j in 0..4 {
+            pxz[(row, j)] += e_jt[(i, j)];
+        }
+    }
+    BoxInnovation::from_parts(normal.z_hat, s, pxz)
+}
+
+/// The extra variance the shape-change mode adds to [`BOX_STATE`]: `std^2`
+/// on the log half-axes and the matching spread of the centre height (see
+/// [`crate::motion::shape_jump`]).
+pub fn shape_jump_extra(kin: &Gaussian<KIN_DIM>, std: f64) -> Vector6<f64> {
+    let half_z = kin.mean[SHAPE + 2].exp();
+    Vector6::new(
+        0.0,
+        0.0,
+        (std * half_z).powi(2),
+        std * std,
+        std * std,
+        std * std,
+    )
 }
 
 fn box_overlaps_image(z: &BoxVector, camera: &Camera) -> bool {
@@ -147,10 +193,14 @@ pub fn associate(
             .collect();
         // The unscented transform is the expensive part: skip it for tracks
         // that no detection of this camera passes the ground gate for.
-        let inn = if near.is_empty() {
+        let pred = if near.is_empty() {
             None
         } else {
-            box_innovation(&track.kin, camera, weights, p)
+            box_prediction(&track.kin, camera, weights, p)
+        };
+        let (inn, jac) = match pred {
+            Some((inn, jac)) => (Some(inn), Some(jac)),
+            None => (None, None),
         };
         let tau = p.tau_c + logit(pd[i]) - logit(p.p_detect);
         let pair_cost = |inn: &BoxInnovation, z: &BoxVector, penalty: f64| {
@@ -168,15 +218,11 @@ pub fn associate(
         // under both modes and takes the cheaper. Scoring it only when the
         // normal mode explains nothing was half the cost but let a neighbour's
         // box pass for the changed person's (CMC5: 20 identities instead of 15).
-        let jump = if !near.is_empty() && p.shape_jump_std > 0.0 {
-            box_innovation(
-                &shape_jump(&track.kin, p.shape_jump_std),
-                camera,
-                weights,
-                p,
-            )
-        } else {
-            None
+        let jump = match (&inn, &jac) {
+            (Some(inn), Some(jac)) if p.shape_jump_std > 0.0 => {
+                jump_innovation(inn, jac, &shape_jump_extra(&track.kin, p.shape_jump_std))
+            }
+            _ => None,
         };
         if let Some(jinn) = &jump {
             for &j in &near {

@@ -436,11 +436,12 @@ pub struct TrackerParams {
     pub occlusion: bool,
     /// Shape-change mode: extra std of the log half-axes when a track's
     /// boxes no longer fit its shape (falls, jumps, crouches); 0 switches it
-    /// off. Default 0.3 (CMC5, people falling: 0.2-0.4 all keep 15-19
-    /// identities for 7 people, 0 gives 23).
+    /// off. Default 0.5 (CMC5, people falling: 13-14 identities for 7
+    /// people over 0.45-0.55 and rates 0.8-1.2; 0.3 gives 14-15, 0 gives 23).
     pub shape_jump_std: f64,
-    /// Prior probability per frame of such a change. Default 0.1.
-    pub shape_jump_prob: f64,
+    /// Rate of such changes per person (1/s); the per-frame prior is
+    /// `1 - exp(-rate / fps)`. Default 1.0 (0.22 per frame at CMC's 4 fps).
+    pub shape_jump_rate: f64,
     /// Associate camera after camera, each against the state updated by the
     /// cameras before it (true), or every camera against the prediction, as
     /// the method's independent per-camera assignments do (false). Default false:
@@ -511,8 +512,8 @@ impl Default for TrackerParams {
             p_detect: 0.95,
             p_detect_min: 0.4,
             occlusion: true,
-            shape_jump_std: 0.3,
-            shape_jump_prob: 0.1,
+            shape_jump_std: 0.5,
+            shape_jump_rate: 1.0,
             sequential_cameras: false,
             birth_bandwidth: 0.4,
             birth_min_cameras: 2,
@@ -739,6 +740,7 @@ impl TrackerParams {
             ("floor_std", self.floor_std),
             ("velocity_decay", self.velocity_decay),
             ("shape_jump_std", self.shape_jump_std),
+            ("shape_jump_rate", self.shape_jump_rate),
             ("birth_exclusion", self.birth_exclusion),
             ("reid_radius", self.reid_radius),
             ("reid_speed", self.reid_speed),
@@ -767,7 +769,6 @@ impl TrackerParams {
         for (k, v) in [
             ("p_detect", self.p_detect),
             ("p_detect_min", self.p_detect_min),
-            ("shape_jump_prob", self.shape_jump_prob),
         ] {
             if !(v > 0.0 && v < 1.0) {
                 return Err((

@@ -8,23 +8,34 @@
 use crate::camera::Camera;
 use crate::frame::Detection;
 use crate::state::{KinVector, KpVector, CENTRE, SHAPE};
-use nalgebra::{Vector2, Vector3, Vector4};
+use nalgebra::{Vector2, Vector3, Vector4, Vector6};
 
 /// Box measurement vector `[left, top, ln w, ln h]`.
 pub type BoxVector = Vector4<f64>;
+
+/// The state coordinates a box depends on: centre and log half-axes (the
+/// velocity does not show in one image).
+pub const BOX_STATE: [usize; 6] = [CENTRE, CENTRE + 1, CENTRE + 2, SHAPE, SHAPE + 1, SHAPE + 2];
 
 /// The box a camera would see of an ellipsoid state; `None` when any extreme
 /// point is behind the camera.
 #[inline]
 pub fn project_box(camera: &Camera, x: &KinVector) -> Option<BoxVector> {
-    let c = Vector3::new(x[CENTRE], x[CENTRE + 1], x[CENTRE + 2]);
+    project_box_of(camera, &Vector6::from_fn(|i, _| x[BOX_STATE[i]]))
+}
+
+/// [`project_box`] of the coordinates [`BOX_STATE`] alone:
+/// `[x, y, z, ln a_x, ln a_y, ln a_z]`.
+#[inline]
+pub fn project_box_of(camera: &Camera, x: &Vector6<f64>) -> Option<BoxVector> {
+    let c = Vector3::new(x[0], x[1], x[2]);
     // The projection is affine in the point before the division, so project
     // the centre and the three axis offsets once and combine.
     let hc = camera.project_h(&c);
     let m = camera.p.fixed_view::<3, 3>(0, 0);
     let (mut umin, mut umax, mut vmin, mut vmax) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     for axis in 0..3 {
-        let a = x[SHAPE + axis].exp();
+        let a = x[3 + axis].exp();
         let off = m.column(axis) * a;
         for h in [hc + off, hc - off] {
             if h.z <= 1e-6 {
@@ -46,6 +57,9 @@ pub fn project_box(camera: &Camera, x: &KinVector) -> Option<BoxVector> {
 pub fn box_measurement(d: &Detection) -> BoxVector {
     Vector4::new(d.bbox[0], d.bbox[1], d.bbox[2].ln(), d.bbox[3].ln())
 }
+
+/// The keypoint state coordinates a pixel depends on: the position.
+pub const KEYPOINT_POSITION: [usize; 3] = [0, 1, 2];
 
 /// Pixel of a keypoint state; `None` behind the camera.
 #[inline]

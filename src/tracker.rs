@@ -16,6 +16,11 @@ use crate::state::{Track, CENTRE, KIN_DIM, KP_DIM};
 use crate::ukf::{UtParams, Weights};
 use crate::update::{update_box, update_floor_contact, update_keypoints, KeypointParams};
 use nalgebra::Vector2;
+use rayon::prelude::*;
+
+/// Tracks x detections in a frame above which the cameras are associated in
+/// parallel (below it, handing work to another thread costs more than it saves).
+const PARALLEL_WORK: usize = 64;
 
 /// Counters of everything the run did not treat as an error.
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
@@ -140,11 +145,18 @@ impl Tracker {
                 }
             }
         } else {
-            let assocs: Vec<_> = views
-                .iter()
-                .enumerate()
-                .map(|(c, v)| v.as_ref().map(|cands| self.associate(c, cands)))
-                .collect();
+            // The cameras' assignments are independent: spread them over the
+            // cores when there is enough work to pay for the hand-off.
+            let work: usize =
+                views.iter().flatten().map(|v| v.len()).sum::<usize>() * self.tracks.len();
+            let one = |(c, v): (usize, &Option<Vec<Candidate>>)| {
+                v.as_ref().map(|cands| self.associate(c, cands))
+            };
+            let assocs: Vec<_> = if work >= PARALLEL_WORK {
+                views.par_iter().enumerate().map(one).collect()
+            } else {
+                views.iter().enumerate().map(one).collect()
+            };
             for (c, (view, assoc)) in views.iter().zip(assocs).enumerate() {
                 if let (Some(cands), Some(assoc)) = (view, assoc) {
                     self.correct(c, cands, assoc, &mut detected, &mut births);
@@ -228,7 +240,7 @@ impl Tracker {
             if m.shape_jump {
                 track.kin = shape_jump(&track.kin, self.assoc.shape_jump_std);
             }
-            if detected[m.track] || m.shape_jump {
+            if detected[m.track] {
                 if let Some(inn) =
                     box_innovation(&track.kin, camera, &self.kin_weights, &self.assoc)
                 {
@@ -423,7 +435,7 @@ impl TrackerParams {
             p_detect_min: self.p_detect_min,
             occlusion: self.occlusion,
             shape_jump_std: self.shape_jump_std,
-            shape_jump_prob: self.shape_jump_prob,
+            shape_jump_prob: 1.0 - (-self.shape_jump_rate / self.fps).exp(),
             box_std: self.box_std,
         }
     }

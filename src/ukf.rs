@@ -34,6 +34,8 @@ impl Default for UtParams {
 /// Sigma-point weights for one dimension `L` (2L+1 points).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Weights {
+    /// The dimension `L` the weights were made for.
+    pub dim: usize,
     /// Scale of the covariance square root: `sqrt(L + lambda)`.
     pub gamma: f64,
     /// Mean weight of the central point.
@@ -51,6 +53,7 @@ impl Weights {
         let lambda = p.alpha * p.alpha * (l + p.kappa) - l;
         let wm0 = lambda / (l + lambda);
         Weights {
+            dim: l as usize,
             gamma: (l + lambda).sqrt(),
             wm0,
             wc0: wm0 + 1.0 - p.alpha * p.alpha + p.beta,
@@ -76,6 +79,27 @@ pub struct Innovation<const N: usize, const M: usize> {
 }
 
 impl<const N: usize, const M: usize> Innovation<N, M> {
+    /// Completes an innovation from its mean, covariance and cross
+    /// covariance; `None` when `s` is not positive definite.
+    pub fn from_parts(
+        z_hat: SVector<f64, M>,
+        s: SMatrix<f64, M, M>,
+        pxz: SMatrix<f64, N, M>,
+    ) -> Option<Self> {
+        let s = (s + s.transpose()) * 0.5;
+        let chol = s.cholesky()?;
+        let half_log_det = chol.l().diagonal().iter().map(|d| d.ln()).sum::<f64>()
+            + 0.5 * M as f64 * (2.0 * std::f64::consts::PI).ln();
+        let s_inv = chol.inverse();
+        Some(Innovation {
+            z_hat,
+            s,
+            s_inv,
+            half_log_det,
+            pxz,
+        })
+    }
+
     /// Squared Mahalanobis distance of `z` from the prediction.
     #[inline]
     pub fn mahalanobis2(&self, z: &SVector<f64, M>) -> f64 {
@@ -126,6 +150,11 @@ pub fn unscented_innovation<const N: usize, const M: usize, F>(
 where
     F: FnMut(&SVector<f64, N>) -> Option<SVector<f64, M>>,
 {
+    debug_assert!(
+        N <= w.dim,
+        "weights of dimension {} for a {N}-dim state",
+        w.dim
+    );
     let l = robust_cholesky(&g.cov)? * w.gamma;
     let z0 = h(&g.mean)?;
     // Accumulate around z0 rather than around the unknown mean: the
@@ -147,23 +176,69 @@ where
     let mean_dz = sum_dz * w.wi;
     let z_hat = z0 + mean_dz;
     // sum_i w_i (dz_i - m)(dz_i - m)^T + wc0 (0 - m)(0 - m)^T, expanded.
-    let wsum = 2.0 * N as f64 * w.wi;
+    // Weights of a larger dimension than N stand for a state whose other
+    // coordinates the measurement ignores (see `unscented_innovation_marginal`):
+    // their sigma points map to z0 exactly and only enter through this count.
+    let wsum = 2.0 * w.dim as f64 * w.wi;
     let pzz = pzz * w.wi - (mean_dz * sum_dz.transpose() + sum_dz * mean_dz.transpose()) * w.wi
         + mean_dz * mean_dz.transpose() * (wsum + w.wc0);
     // Sum of dx over the symmetric pairs is zero, so P_xz needs no correction.
     let pxz = pxz * w.wi;
-    let s = (pzz + pzz.transpose()) * 0.5 + r;
-    let chol = s.cholesky()?;
-    let half_log_det = chol.l().diagonal().iter().map(|d| d.ln()).sum::<f64>()
-        + 0.5 * M as f64 * (2.0 * std::f64::consts::PI).ln();
-    let s_inv = chol.inverse();
-    Some(Innovation {
-        z_hat,
-        s,
-        s_inv,
-        half_log_det,
-        pxz,
-    })
+    Innovation::from_parts(z_hat, pzz + r, pxz)
+}
+
+/// Unscented transform of `g` through a measurement that depends only on
+/// the coordinates `idx` of the state: exactly the full `N`-dimensional
+/// transform with the square root `chol` of the covariance taken with those
+/// coordinates first, but evaluating `h` at `2K + 1` points instead of
+/// `2N + 1`. With that square root the sigma points along the other
+/// coordinates leave the measured ones unchanged, so they map to `h(mean)`;
+/// they count in the weights (`w` must be for dimension `N`) and their cross
+/// covariance is the regression `C[:, idx] C[idx, idx]^-1 P_xz[idx]`.
+pub fn unscented_innovation_marginal<const N: usize, const K: usize, const M: usize, F>(
+    g: &Gaussian<N>,
+    idx: &[usize; K],
+    w: &Weights,
+    r: &SMatrix<f64, M, M>,
+    h: F,
+) -> Option<Innovation<N, M>>
+where
+    F: FnMut(&SVector<f64, K>) -> Option<SVector<f64, M>>,
+{
+    unscented_innovation_marginal_slr(g, idx, w, r, h).map(|(inn, _)| inn)
+}
+
+/// [`unscented_innovation_marginal`], also returning the statistical linear
+/// regression of the measurement on the coordinates `idx`:
+/// `J = P_zx[idx] C[idx, idx]^-1` (M x K), the best linear fit of `h` over
+/// the sigma points. It predicts how the innovation changes when the state
+/// covariance of those coordinates grows, without new sigma points.
+pub fn unscented_innovation_marginal_slr<const N: usize, const K: usize, const M: usize, F>(
+    g: &Gaussian<N>,
+    idx: &[usize; K],
+    w: &Weights,
+    r: &SMatrix<f64, M, M>,
+    h: F,
+) -> Option<(Innovation<N, M>, SMatrix<f64, M, K>)>
+where
+    F: FnMut(&SVector<f64, K>) -> Option<SVector<f64, M>>,
+{
+    let marginal = Gaussian {
+        mean: SVector::<f64, K>::from_fn(|i, _| g.mean[idx[i]]),
+        cov: SMatrix::<f64, K, K>::from_fn(|i, j| g.cov[(idx[i], idx[j])]),
+    };
+    let inn = unscented_innovation(&marginal, w, r, h)?;
+    let c_xm = SMatrix::<f64, N, K>::from_fn(|i, j| g.cov[(i, idx[j])]);
+    let sym = (marginal.cov + marginal.cov.transpose()) * 0.5;
+    let gain = sym.cholesky()?.solve(&inn.pxz);
+    let full = Innovation {
+        z_hat: inn.z_hat,
+        s: inn.s,
+        s_inv: inn.s_inv,
+        half_log_det: inn.half_log_det,
+        pxz: c_xm * gain,
+    };
+    Some((full, gain.transpose()))
 }
 
 /// Kalman update of `g` with measurement `z` and its innovation:
@@ -244,6 +319,53 @@ mod tests {
         let density = (-0.5 * (d.transpose() * s.try_inverse().unwrap() * d)[(0, 0)]).exp()
             / (2.0 * std::f64::consts::PI * s.determinant().sqrt());
         assert!((inn.nll(&z) + density.ln()).abs() < 1e-10);
+    }
+
+    #[test]
+    fn marginal_transform_of_a_linear_function_is_exact_for_the_whole_state() {
+        let g = gaussian3();
+        // Measures coordinates 0 and 2 only; coordinate 1 is correlated with
+        // them, so its cross covariance must come out right too.
+        let a = Matrix2::new(1.0, 2.0, -0.5, 3.0);
+        let full = Matrix2x3::new(1.0, 0.0, 2.0, -0.5, 0.0, 3.0);
+        let r = Matrix2::identity() * 0.1;
+        let w = Weights::new(3, &UtParams::default());
+        let inn = unscented_innovation_marginal(&g, &[0, 2], &w, &r, |x| Some(a * x)).unwrap();
+        assert!((inn.z_hat - full * g.mean).norm() < 1e-10);
+        assert!((inn.s - (full * g.cov * full.transpose() + r)).norm() < 1e-10);
+        assert!((inn.pxz - g.cov * full.transpose()).norm() < 1e-10);
+    }
+
+    #[test]
+    fn marginal_transform_equals_full_transform_on_a_nonlinear_function() {
+        // Same sigma points as the full transform when the covariance's
+        // square root takes the measured coordinates first: with a block-
+        // diagonal covariance the two square roots coincide.
+        let mut g = gaussian3();
+        g.cov[(0, 1)] = 0.0;
+        g.cov[(1, 0)] = 0.0;
+        g.cov[(1, 2)] = 0.0;
+        g.cov[(2, 1)] = 0.0;
+        let r = Matrix2::identity() * 0.1;
+        let w = Weights::new(3, &UtParams::default());
+        let h2 = |x: &Vector2<f64>| Some(Vector2::new(x.x.exp(), x.x * x.y));
+        let h3 = |x: &Vector3<f64>| Some(Vector2::new(x.x.exp(), x.x * x.z));
+        let m = unscented_innovation_marginal(&g, &[0, 2], &w, &r, h2).unwrap();
+        let f = unscented_innovation(&g, &w, &r, h3).unwrap();
+        assert!((m.z_hat - f.z_hat).norm() < 1e-10);
+        assert!((m.s - f.s).norm() < 1e-10);
+        assert!((m.pxz - f.pxz).norm() < 1e-10);
+    }
+
+    #[test]
+    fn regression_jacobian_of_a_linear_function_is_its_matrix() {
+        let g = gaussian3();
+        let a = Matrix2::new(1.0, 2.0, -0.5, 3.0);
+        let w = Weights::new(3, &UtParams::default());
+        let r = Matrix2::identity();
+        let (_, j) =
+            unscented_innovation_marginal_slr(&g, &[0, 2], &w, &r, |x| Some(a * x)).unwrap();
+        assert!((j - a).norm() < 1e-10);
     }
 
     #[test]

@@ -4,9 +4,9 @@
 use crate::associate::BoxInnovation;
 use crate::camera::Camera;
 use crate::frame::Detection;
-use crate::measurement::{project_keypoint, BoxVector};
+use crate::measurement::{BoxVector, KEYPOINT_POSITION};
 use crate::state::{Keypoint, KinVector, Track, CENTRE, SHAPE};
-use crate::ukf::{ukf_update, unscented_innovation, Weights};
+use crate::ukf::{ukf_update, unscented_innovation, unscented_innovation_marginal, Weights};
 use nalgebra::{Matrix2, Vector2};
 
 /// Parameters of the keypoint update.
@@ -57,8 +57,9 @@ pub fn update_keypoint(
     weights: &Weights,
     gate: f64,
 ) -> bool {
-    let Some(inn) = unscented_innovation(&kp.state, weights, r, |x| project_keypoint(camera, x))
-    else {
+    let Some(inn) = unscented_innovation_marginal(&kp.state, &KEYPOINT_POSITION, weights, r, |x| {
+        camera.project(x)
+    }) else {
         return false;
     };
     if inn.mahalanobis2(&z) > gate {
