@@ -29,6 +29,10 @@ pub struct Candidate<'a> {
     pub z: BoxVector,
     /// Back-projected bottom centre.
     pub floor: Vector2<f64>,
+    /// Std (m) of that floor point along its worst direction, from the box
+    /// noise of its bottom centre: a far person seen at a grazing angle
+    /// lands metres from where a near one would for the same pixel error.
+    pub floor_std: f64,
 }
 
 /// Gates and noise of the box association.
@@ -36,6 +40,8 @@ pub struct Candidate<'a> {
 pub struct AssocParams {
     /// Ground-plane gate (m).
     pub tau_g: f64,
+    /// The ground gate widens by this many floor-point stds of the detection.
+    pub floor_sigmas: f64,
     /// Cost gate at the nominal detection probability.
     pub tau_c: f64,
     /// Gate on the squared Mahalanobis distance of a box (4 dof).
@@ -189,7 +195,10 @@ pub fn associate(
         let c = track.kin.centre();
         let centre = Vector2::new(c.x, c.y);
         let near: Vec<usize> = (0..m)
-            .filter(|&j| (candidates[j].floor - centre).norm() <= p.tau_g)
+            .filter(|&j| {
+                let c = &candidates[j];
+                (c.floor - centre).norm() <= p.tau_g + p.floor_sigmas * c.floor_std
+            })
             .collect();
         // The unscented transform is the expensive part: skip it for tracks
         // that no detection of this camera passes the ground gate for.
@@ -302,6 +311,28 @@ fn covered_fraction(a: &BoxVector, b: &BoxVector) -> f64 {
     iw * ih / (aw * ah)
 }
 
+/// Worst-direction std of the floor point of `det`'s bottom centre: the box
+/// noise of that pixel (`u = l + w/2`, `v = t + h`) pushed through the
+/// floor homography's Jacobian (by finite differences of one pixel).
+fn floor_std(camera: &Camera, det: &Detection, floor: Vector2<f64>, box_std: &[f64; 4]) -> f64 {
+    let h = det.bbox[3];
+    let [sl, st, sw, sh] = *box_std;
+    let su = ((sl * h).powi(2) + (0.5 * det.bbox[2] * sw).powi(2)).sqrt();
+    let sv = ((st * h).powi(2) + (h * sh).powi(2)).sqrt();
+    let [u, v] = det.foot();
+    let (Some(du), Some(dv)) = (
+        camera.floor_point(u + 1.0, v),
+        camera.floor_point(u, v + 1.0),
+    ) else {
+        return f64::INFINITY;
+    };
+    // Covariance J diag(su^2, sv^2) J^T; its largest eigenvalue.
+    let (a, b) = ((du - floor) * su, (dv - floor) * sv);
+    let c = a * a.transpose() + b * b.transpose();
+    let (tr, det2) = (c[(0, 0)] + c[(1, 1)], c.determinant());
+    (0.5 * tr + (0.25 * tr * tr - det2).max(0.0).sqrt()).sqrt()
+}
+
 /// Builds the candidates of one camera: detections scoring at least
 /// `min_score` whose floor point exists and lies in the area. Returns them and
 /// the number dropped for being outside the area (or above the horizon).
@@ -309,6 +340,7 @@ pub fn candidates<'a>(
     dets: &'a [Detection],
     camera: &Camera,
     min_score: f64,
+    box_std: &[f64; 4],
     inside: impl Fn(f64, f64) -> bool,
 ) -> (Vec<Candidate<'a>>, usize) {
     let mut out = Vec::with_capacity(dets.len());
@@ -324,6 +356,7 @@ pub fn candidates<'a>(
                 index,
                 z: box_measurement(det),
                 floor,
+                floor_std: floor_std(camera, det, floor, box_std),
             }),
             _ => outside += 1,
         }

@@ -415,6 +415,13 @@ pub struct TrackerParams {
     /// Ground-plane gate tau_G (m): track centre vs. back-projected box
     /// bottom centre. Default 1.0.
     pub tau_g: f64,
+    /// The ground gate widens by this many stds of each detection's floor
+    /// point (see `associate::Candidate::floor_std`): `tau_g + k std`.
+    /// Default 1.5. Without it, far people seen at grazing angles in a large
+    /// scene fail the gate, stay unassigned and start ghost tracks (20
+    /// simulated people, 8 cameras, 20 x 20 m: MOTA -33 at 0, 61 at 1.5, 76
+    /// at 3); above 1.5 CMC2 loses 1.3 MOTA points to false positives.
+    pub tau_g_sigmas: f64,
     /// Cost gate tau_C on -ln N(b; z_hat, S), at the nominal detection
     /// probability. Default 16: correct pairs on CMC cost 8-13 (the
     /// normalising term of a 400-pixel box alone is about 8), a newborn
@@ -507,6 +514,7 @@ impl Default for TrackerParams {
             keypoint_vel_std: 0.5,
             keypoint_body_std: [0.4, 0.5],
             tau_g: 1.0,
+            tau_g_sigmas: 1.5,
             tau_c: 16.0,
             gate_mahalanobis: 25.0,
             p_detect: 0.95,
@@ -744,6 +752,7 @@ impl TrackerParams {
             ("birth_exclusion", self.birth_exclusion),
             ("reid_radius", self.reid_radius),
             ("reid_speed", self.reid_speed),
+            ("tau_g_sigmas", self.tau_g_sigmas),
             ("max_missed_seconds", self.max_missed_seconds),
             ("ut_beta", self.ut_beta),
             ("ut_kappa", self.ut_kappa),

@@ -203,7 +203,8 @@ impl Tracker {
                 out.push(None);
                 continue;
             };
-            let (cands, outside) = candidates(dets, camera, self.min_score, inside);
+            let (cands, outside) =
+                candidates(dets, camera, self.min_score, &self.params.box_std, inside);
             self.stats.low_score += dets.len() - cands.len() - outside;
             self.stats.outside_area += outside;
             out.push(Some(cands));
@@ -429,6 +430,7 @@ impl TrackerParams {
     pub fn assoc_params(&self) -> AssocParams {
         AssocParams {
             tau_g: self.tau_g,
+            floor_sigmas: self.tau_g_sigmas,
             tau_c: self.tau_c,
             gate_mahalanobis: self.gate_mahalanobis,
             p_detect: self.p_detect,
