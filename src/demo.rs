@@ -121,6 +121,18 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<DemoSummary> {
         gt.extend(sf.truth.iter().map(|t| truth_row(n, t)));
         Ok(sf.frame)
     });
+    // The tracker takes its keypoint convention from `detections.keypoints`,
+    // which a simulated config may not set: give it the simulator's.
+    let mut cfg = cfg.clone();
+    if sc.skeleton.is_some() {
+        cfg.detections.keypoints = crate::config::KeypointSpec::Named(
+            cfg.simulation
+                .as_ref()
+                .map(|s| s.keypoints.clone())
+                .unwrap_or_default(),
+        );
+    }
+    let cfg = &cfg;
     let run = pipeline::track_frames(cfg, cams.clone(), frames, &cfg.source, opts, |n, tracks| {
         est.extend(tracks.iter().map(|e| BoxRow {
             frame: n,
@@ -161,5 +173,21 @@ mod tests {
         assert_eq!(s.run.frames, 60);
         assert_eq!(s.scores.gt_ids, 6);
         assert!(s.scores.mota > 50.0, "{:?}", s.scores);
+    }
+
+    #[test]
+    fn simulated_keypoints_are_tracked() {
+        let dir = crate::io::testutil::temp_dir("demo_keypoints");
+        let poses = dir.join("poses.csv");
+        let over = [
+            "simulation.frames=20".to_string(),
+            "simulation.keypoints=body25".to_string(),
+            format!("output.poses={:?}", poses.to_string_lossy()),
+        ];
+        let cfg = default_config(&over).unwrap();
+        run(&cfg, &RunOptions::default()).unwrap();
+        let text = std::fs::read_to_string(&poses).unwrap();
+        // Header plus 25 joints of several people in most frames.
+        assert!(text.lines().count() > 25 * 20, "{text}");
     }
 }
