@@ -29,6 +29,9 @@ pub const TRACK_WIDTH: u32 = 2;
 const ARROW_WIDTH: u32 = 3;
 /// Length of a camera's viewing-direction arrow on the floor, metres.
 const ARROW_LENGTH: f64 = 0.8;
+/// Font size of tick labels and axis descriptions (plotters' default, 12
+/// scaled down to ~9 px, is unreadable once a picture is shrunk to a page).
+const LABEL_SIZE: u32 = 15;
 
 /// What to draw; see [`run`].
 #[derive(Debug, Clone, Default)]
@@ -177,6 +180,22 @@ fn equal_aspect(points: &[(f64, f64)], w: f64, h: f64) -> ([f64; 2], [f64; 2]) {
     )
 }
 
+/// Canvas height for `points` drawn `plot_w` pixels wide at equal aspect,
+/// plus `extra` pixels of labels and margins, within 400-900 pixels.
+fn fitting_height(points: &[(f64, f64)], plot_w: u32, extra: u32) -> u32 {
+    let span = |f: fn(&(f64, f64)) -> f64| {
+        let v = points.iter().map(f).filter(|v| v.is_finite());
+        let (lo, hi) = v.fold((f64::MAX, f64::MIN), |a, v| (a.0.min(v), a.1.max(v)));
+        if lo > hi {
+            1.0
+        } else {
+            (hi - lo).max(1e-3)
+        }
+    };
+    let ratio = (span(|p| p.1) + 1.0) / (span(|p| p.0) + 1.0);
+    ((plot_w as f64 * ratio) as u32 + extra).clamp(400, 900)
+}
+
 /// Trajectories of `rows` by id, in frame order.
 fn trajectories(rows: &[BoxRow]) -> BTreeMap<u64, Vec<(i64, f64, f64)>> {
     let mut map: BTreeMap<u64, Vec<(i64, f64, f64)>> = BTreeMap::new();
@@ -198,7 +217,7 @@ pub fn birds_eye_svg(
     cameras: &[Camera],
     area: Option<[f64; 4]>,
 ) -> Result<String> {
-    let (w, h) = (900u32, 800u32);
+    let w = 900u32;
     let mut points: Vec<(f64, f64)> = tracks
         .iter()
         .chain(gt.unwrap_or(&[]))
@@ -208,7 +227,10 @@ pub fn birds_eye_svg(
     if let Some([x0, x1, y0, y1]) = area {
         points.extend([(x0, y0), (x1, y1)]);
     }
-    // The plot area is the canvas less the label areas and margins below.
+    // The canvas follows the scene's shape (within 400-900 px high) so that
+    // a wide room is not drawn in a square with empty bands; the plot area is
+    // the canvas less the label areas and margins below.
+    let h = fitting_height(&points, w - 80, 90);
     let ([x0, x1], [y0, y1]) = equal_aspect(&points, (w - 80) as f64, (h - 90) as f64);
     let mut svg = String::new();
     {
@@ -230,6 +252,8 @@ pub fn birds_eye_svg(
             .x_desc("x (m)")
             .y_desc("y (m)")
             .light_line_style(WHITE.mix(0.0))
+            .label_style(("sans-serif", LABEL_SIZE))
+            .axis_desc_style(("sans-serif", LABEL_SIZE))
             .draw()
             .map_err(draw_error)?;
         if let Some([ax0, ax1, ay0, ay1]) = area {
@@ -241,15 +265,16 @@ pub fn birds_eye_svg(
                 .map_err(draw_error)?;
         }
         if let Some(gt) = gt {
+            // One polyline per person, dashed afterwards by `dash_gt`:
+            // plotters' own dashed series writes one element per dash, which
+            // made a 261-frame CMC picture 400 KB.
             for (id, path) in trajectories(gt) {
-                let style = ShapeStyle::from(id_colour(id).mix(0.6)).stroke_width(1);
+                let style = ShapeStyle::from(id_colour(id).mix(GT_OPACITY)).stroke_width(1);
                 chart
-                    .draw_series(DashedLineSeries::new(
-                        path.iter().map(|p| (p.1, p.2)),
-                        6,
-                        4,
+                    .draw_series(std::iter::once(PathElement::new(
+                        path.iter().map(|p| (p.1, p.2)).collect::<Vec<_>>(),
                         style,
-                    ))
+                    )))
                     .map_err(draw_error)?;
             }
         }
@@ -300,16 +325,29 @@ pub fn birds_eye_svg(
                     .map_err(draw_error)?;
             }
             chart
-                .draw_series(std::iter::once(Text::new(
-                    cam.name.clone(),
-                    (cx, cy),
-                    ("sans-serif", 13).into_font(),
-                )))
+                .draw_series(std::iter::once(
+                    // Beside the dot, not on it.
+                    EmptyElement::at((cx, cy))
+                        + Text::new(cam.name.clone(), (8, -18), ("sans-serif", 15).into_font()),
+                ))
                 .map_err(draw_error)?;
         }
         root.present().map_err(draw_error)?;
     }
-    Ok(svg)
+    Ok(dash_gt(&svg))
+}
+
+/// Opacity of the ground-truth lines in the bird's-eye view; no other
+/// polyline there has it, so [`dash_gt`] finds them by it.
+const GT_OPACITY: f64 = 0.65;
+
+/// Dashes the ground-truth polylines of a bird's-eye SVG (SVG's own
+/// `stroke-dasharray`, one element per line).
+fn dash_gt(svg: &str) -> String {
+    svg.replace(
+        &format!("<polyline fill=\"none\" opacity=\"{GT_OPACITY}\""),
+        &format!("<polyline fill=\"none\" opacity=\"{GT_OPACITY}\" stroke-dasharray=\"6 4\""),
+    )
 }
 
 /// OSPA(2) over time as a line chart, `series` as from
@@ -344,6 +382,9 @@ pub fn ospa_svg(series: &[(i64, f64)], window: usize) -> Result<String> {
             .configure_mesh()
             .x_desc("frame")
             .y_desc("OSPA(2)")
+            .x_label_formatter(&|x| format!("{x:.0}"))
+            .label_style(("sans-serif", LABEL_SIZE))
+            .axis_desc_style(("sans-serif", LABEL_SIZE))
             .draw()
             .map_err(draw_error)?;
         chart
@@ -354,6 +395,97 @@ pub fn ospa_svg(series: &[(i64, f64)], window: usize) -> Result<String> {
                     .map(|&(t, v)| (t as f64, v)),
                 ShapeStyle::from(BLUE).stroke_width(2),
             ))
+            .map_err(draw_error)?;
+        root.present().map_err(draw_error)?;
+    }
+    Ok(svg)
+}
+
+/// Colours of the series of [`lines_svg`], in order: distinct on white and
+/// for the common colour-vision deficiencies (blue, vermilion, green, purple).
+const SERIES_COLOURS: [RGBColor; 4] = [
+    RGBColor(0, 90, 181),
+    RGBColor(220, 50, 32),
+    RGBColor(0, 140, 70),
+    RGBColor(120, 60, 160),
+];
+
+/// A line chart of several named series over frames, with a legend and
+/// dotted vertical lines at the frames of `marks` (e.g. where a schedule
+/// changes). The y axis starts at 0 and reaches at least `y_min_top`.
+pub fn lines_svg(
+    caption: &str,
+    y_desc: &str,
+    series: &[(String, Vec<(i64, f64)>)],
+    marks: &[i64],
+    y_min_top: f64,
+) -> Result<String> {
+    let (w, h) = (900u32, 420u32);
+    let frames = series.iter().flat_map(|(_, s)| s.iter().map(|p| p.0));
+    let first = frames.clone().min().unwrap_or(0);
+    let last = frames.max().unwrap_or(1).max(first + 1);
+    let top = series
+        .iter()
+        .flat_map(|(_, s)| s.iter().map(|p| p.1))
+        .filter(|v| v.is_finite())
+        .fold(y_min_top, f64::max);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area();
+        root.fill(&WHITE).map_err(draw_error)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(caption, ("sans-serif", 18))
+            .margin(10)
+            .x_label_area_size(35)
+            .y_label_area_size(45)
+            .build_cartesian_2d(first as f64..last as f64, 0.0..top * 1.05)
+            .map_err(draw_error)?;
+        chart
+            .configure_mesh()
+            .x_desc("frame")
+            .y_desc(y_desc)
+            .x_label_formatter(&|x| format!("{x:.0}"))
+            .light_line_style(WHITE.mix(0.0))
+            .label_style(("sans-serif", LABEL_SIZE))
+            .axis_desc_style(("sans-serif", LABEL_SIZE))
+            .draw()
+            .map_err(draw_error)?;
+        for &m in marks {
+            chart
+                .draw_series(DashedLineSeries::new(
+                    [(m as f64, 0.0), (m as f64, top * 1.05)],
+                    4,
+                    4,
+                    ShapeStyle::from(BLACK.mix(0.5)).stroke_width(1),
+                ))
+                .map_err(draw_error)?;
+        }
+        for (k, (name, points)) in series.iter().enumerate() {
+            let colour = SERIES_COLOURS[k % SERIES_COLOURS.len()];
+            chart
+                .draw_series(LineSeries::new(
+                    points
+                        .iter()
+                        .filter(|p| p.1.is_finite())
+                        .map(|&(t, v)| (t as f64, v)),
+                    ShapeStyle::from(colour).stroke_width(2),
+                ))
+                .map_err(draw_error)?
+                .label(name.clone())
+                .legend(move |(x, y)| {
+                    PathElement::new(
+                        vec![(x, y), (x + 20, y)],
+                        ShapeStyle::from(colour).stroke_width(2),
+                    )
+                });
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK.mix(0.4))
+            .label_font(("sans-serif", 14))
+            .draw()
             .map_err(draw_error)?;
         root.present().map_err(draw_error)?;
     }
@@ -404,6 +536,8 @@ pub fn skeleton_svg(frame: i64, people: &BTreeMap<u64, Vec<PoseRow>>) -> Result<
             .x_desc("x + y/(2√2) (m)")
             .y_desc("z + y/(2√2) (m)")
             .light_line_style(WHITE.mix(0.0))
+            .label_style(("sans-serif", LABEL_SIZE))
+            .axis_desc_style(("sans-serif", LABEL_SIZE))
             .draw()
             .map_err(draw_error)?;
         for (&id, joints) in people {
@@ -480,5 +614,28 @@ mod tests {
             .filter(|s| s.split("/>").next().unwrap_or("").contains(&needle))
             .count();
         assert_eq!(n, 2, "{svg}");
+        // Ground truth: one dashed polyline per person.
+        assert_eq!(svg.matches("stroke-dasharray").count(), 2, "{svg}");
+    }
+
+    #[test]
+    fn lines_svg_draws_one_line_per_series_with_a_legend() {
+        let a: Vec<(i64, f64)> = (1..=20).map(|t| (t, 0.1)).collect();
+        let b: Vec<(i64, f64)> = (1..=20).map(|t| (t, t as f64 / 20.0)).collect();
+        let series = vec![("baseline".to_string(), a), ("reconfigured".to_string(), b)];
+        let svg = lines_svg("test", "OSPA(2)", &series, &[10], 1.0).unwrap();
+        assert!(svg.contains("baseline") && svg.contains("reconfigured"));
+        let n = svg
+            .split("<polyline")
+            .skip(1)
+            .filter(|s| {
+                s.split("/>")
+                    .next()
+                    .unwrap_or("")
+                    .contains("stroke-width=\"2\"")
+            })
+            .count();
+        // Two series and their two legend samples.
+        assert_eq!(n, 4, "{svg}");
     }
 }
