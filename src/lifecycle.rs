@@ -25,14 +25,37 @@ pub fn delete_lost(tracks: &mut Vec<Track>, max_misses: usize) {
     tracks.retain(|t| t.misses <= max_misses && t.kin.mean.iter().all(|v| v.is_finite()));
 }
 
-/// Removes the younger of every pair of tracks overlapping with 3D IoU above
-/// `threshold` (older = born earlier; ties keep the lower id).
-pub fn remove_duplicates(tracks: &mut Vec<Track>, threshold: f64) {
+/// Mean distance between the keypoints two tracks have both observed, or
+/// `None` when they share fewer than `min_shared`.
+pub fn shared_keypoint_distance(a: &Track, b: &Track, min_shared: usize) -> Option<f64> {
+    let (mut sum, mut n) = (0.0, 0usize);
+    for (ka, kb) in a.keypoints.iter().zip(&b.keypoints) {
+        if ka.observed && kb.observed {
+            sum += (ka.position() - kb.position()).norm();
+            n += 1;
+        }
+    }
+    (n >= min_shared.max(1)).then(|| sum / n as f64)
+}
+
+/// Removes the younger of every pair of tracks that are one person: their
+/// boxes overlap with 3D IoU above `iou`, or (with keypoints) the joints both
+/// have observed lie within `keypoint_distance` of each other on average —
+/// two people's skeletons cannot coincide, while the boxes of two tracks of
+/// one person fitted from different cameras can disagree enough to keep the
+/// IoU low. Older = born earlier; ties keep the lower id.
+pub fn remove_duplicates(tracks: &mut Vec<Track>, iou: f64, keypoint_distance: f64) {
     let n = tracks.len();
     let mut dead = vec![false; n];
     for i in 0..n {
         for j in (i + 1)..n {
-            if dead[i] || dead[j] || iou_3d(&tracks[i], &tracks[j]) <= threshold {
+            if dead[i] || dead[j] {
+                continue;
+            }
+            let (a, b) = (&tracks[i], &tracks[j]);
+            let same_skeleton =
+                || shared_keypoint_distance(a, b, 5).is_some_and(|d| d < keypoint_distance);
+            if iou_3d(a, b) <= iou && !same_skeleton() {
                 continue;
             }
             let older_i = (tracks[i].born, tracks[i].id) <= (tracks[j].born, tracks[j].id);
@@ -80,7 +103,7 @@ mod tests {
     #[test]
     fn duplicate_removal_keeps_the_older_track() {
         let mut tracks = vec![track(5, 10, 0.0), track(2, 3, 0.05), track(7, 1, 2.0)];
-        remove_duplicates(&mut tracks, 0.7);
+        remove_duplicates(&mut tracks, 0.7, 0.15);
         let ids: Vec<u64> = tracks.iter().map(|t| t.id).collect();
         assert_eq!(ids, vec![2, 7]);
     }
@@ -88,7 +111,7 @@ mod tests {
     #[test]
     fn people_side_by_side_are_not_duplicates() {
         let mut tracks = vec![track(1, 0, 0.0), track(2, 0, 0.4)];
-        remove_duplicates(&mut tracks, 0.7);
+        remove_duplicates(&mut tracks, 0.7, 0.15);
         assert_eq!(tracks.len(), 2);
     }
 

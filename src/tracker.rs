@@ -172,7 +172,11 @@ impl Tracker {
         let before = self.tracks.len();
         delete_lost(&mut self.tracks, self.max_misses);
         let lost = before - self.tracks.len();
-        remove_duplicates(&mut self.tracks, self.params.duplicate_iou);
+        remove_duplicates(
+            &mut self.tracks,
+            self.params.duplicate_iou,
+            self.params.duplicate_keypoint_distance,
+        );
         self.stats.tracks_deleted_lost += lost;
         self.stats.tracks_deleted_duplicate += before - lost - self.tracks.len();
         self.estimates()
