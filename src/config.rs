@@ -460,6 +460,12 @@ pub struct TrackerParams {
     /// Default 2: one camera alone cannot place a person in depth reliably,
     /// and single-view false positives are common.
     pub birth_min_cameras: usize,
+    /// And at least this fraction of the cameras that are on and see the
+    /// spot. Default 0.35: with 4 or 5 cameras it changes nothing; with 16 around
+    /// a large area, two of twelve cameras agreeing is more often two
+    /// leftovers of people already tracked than a new person (50 simulated
+    /// people, 16 cameras: MOTA -31 at 0, 75 at 0.25, 88 at 0.35).
+    pub birth_min_fraction: f64,
     /// Detections need at least this score to start a track. Default 0.5.
     pub birth_min_score: f64,
     /// No birth within this ground distance of an existing track (m). Default 0.5.
@@ -530,6 +536,7 @@ impl Default for TrackerParams {
             sequential_cameras: false,
             birth_bandwidth: 0.4,
             birth_min_cameras: 2,
+            birth_min_fraction: 0.35,
             birth_min_score: 0.5,
             birth_exclusion: 0.5,
             reid_radius: 1.5,
@@ -778,6 +785,7 @@ impl TrackerParams {
         let unit = [
             ("keypoint_min_score", self.keypoint_min_score),
             ("birth_min_score", self.birth_min_score),
+            ("birth_min_fraction", self.birth_min_fraction),
             ("duplicate_iou", self.duplicate_iou),
         ];
         for (k, v) in unit {

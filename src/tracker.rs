@@ -293,6 +293,13 @@ impl Tracker {
                 continue;
             }
             let chosen = one_per_camera(points, &group);
+            let centroid =
+                chosen.iter().map(|p| p.floor).sum::<Vector2<f64>>() / chosen.len() as f64;
+            if (chosen.len() as f64)
+                < self.params.birth_min_fraction * self.seeing(centroid, views) as f64
+            {
+                continue;
+            }
             let centre = chosen.iter().map(|p| p.floor).sum::<Vector2<f64>>() / chosen.len() as f64;
             if self.near_active(centre) {
                 continue;
@@ -348,6 +355,22 @@ impl Tracker {
             self.next_id += 1;
             self.stats.tracks_started += 1;
         }
+    }
+
+    /// Cameras that are on and would see a standing person at `floor`
+    /// (their centre projects into the image).
+    fn seeing(&self, floor: Vector2<f64>, views: &[Option<Vec<Candidate>>]) -> usize {
+        let centre = nalgebra::Vector3::new(floor.x, floor.y, self.params.birth_half[2]);
+        self.cameras
+            .iter()
+            .zip(views)
+            .filter(|(cam, view)| {
+                view.is_some()
+                    && cam.project(&centre).is_some_and(|px| {
+                        px.x >= 0.0 && px.y >= 0.0 && px.x < cam.width && px.y < cam.height
+                    })
+            })
+            .count()
     }
 
     fn floor_distance(t: &Track, floor: Vector2<f64>) -> f64 {

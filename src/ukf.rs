@@ -88,7 +88,8 @@ impl<const N: usize, const M: usize> Innovation<N, M> {
     ) -> Option<Self> {
         let s = (s + s.transpose()) * 0.5;
         let chol = s.cholesky()?;
-        let half_log_det = chol.l().diagonal().iter().map(|d| d.ln()).sum::<f64>()
+        // One logarithm of the product rather than one per diagonal entry.
+        let half_log_det = chol.l().diagonal().iter().product::<f64>().ln()
             + 0.5 * M as f64 * (2.0 * std::f64::consts::PI).ln();
         let s_inv = chol.inverse();
         Some(Innovation {
@@ -145,6 +146,22 @@ pub fn unscented_innovation<const N: usize, const M: usize, F>(
     g: &Gaussian<N>,
     w: &Weights,
     r: &SMatrix<f64, M, M>,
+    h: F,
+) -> Option<Innovation<N, M>>
+where
+    F: FnMut(&SVector<f64, N>) -> Option<SVector<f64, M>>,
+{
+    let chol = robust_cholesky(&g.cov)?;
+    unscented_with_root(g, &chol, w, r, h)
+}
+
+/// [`unscented_innovation`] with the covariance's lower Cholesky factor
+/// `chol` already computed.
+fn unscented_with_root<const N: usize, const M: usize, F>(
+    g: &Gaussian<N>,
+    chol: &SMatrix<f64, N, N>,
+    w: &Weights,
+    r: &SMatrix<f64, M, M>,
     mut h: F,
 ) -> Option<Innovation<N, M>>
 where
@@ -155,7 +172,7 @@ where
         "weights of dimension {} for a {N}-dim state",
         w.dim
     );
-    let l = robust_cholesky(&g.cov)? * w.gamma;
+    let l = chol * w.gamma;
     let z0 = h(&g.mean)?;
     // Accumulate around z0 rather than around the unknown mean: the
     // covariance is then corrected by the mean shift (a single pass).
@@ -227,10 +244,12 @@ where
         mean: SVector::<f64, K>::from_fn(|i, _| g.mean[idx[i]]),
         cov: SMatrix::<f64, K, K>::from_fn(|i, j| g.cov[(idx[i], idx[j])]),
     };
-    let inn = unscented_innovation(&marginal, w, r, h)?;
+    let chol = robust_cholesky(&marginal.cov)?;
+    let inn = unscented_with_root(&marginal, &chol, w, r, h)?;
     let c_xm = SMatrix::<f64, N, K>::from_fn(|i, j| g.cov[(i, idx[j])]);
-    let sym = (marginal.cov + marginal.cov.transpose()) * 0.5;
-    let gain = sym.cholesky()?.solve(&inn.pxz);
+    // C^-1 P_xz with the same factor: L y = P_xz, then L^T x = y.
+    let y = chol.solve_lower_triangular(&inn.pxz)?;
+    let gain = chol.tr_solve_lower_triangular(&y)?;
     let full = Innovation {
         z_hat: inn.z_hat,
         s: inn.s,
