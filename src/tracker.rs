@@ -41,6 +41,11 @@ pub struct Stats {
     pub outside_area: usize,
     /// Detections that updated a track.
     pub associated: usize,
+    /// Used detections whose box reaches past the image border (kept, and
+    /// counted so a user sees how often people are cut by the border).
+    pub boxes_partly_outside_image: usize,
+    /// Keypoints of used detections with score 0 (not found; skipped).
+    pub keypoints_not_found: usize,
     /// Frames in which every camera was off.
     pub frames_all_cameras_off: usize,
     /// Keypoint measurements rejected by the innovation gate.
@@ -211,6 +216,14 @@ impl Tracker {
                 candidates(dets, camera, self.min_score, &self.params.box_std, inside);
             self.stats.low_score += dets.len() - cands.len() - outside;
             self.stats.outside_area += outside;
+            for c in &cands {
+                let [l, t, w, h] = c.det.bbox;
+                if l < 0.0 || t < 0.0 || l + w > camera.width || t + h > camera.height {
+                    self.stats.boxes_partly_outside_image += 1;
+                }
+                self.stats.keypoints_not_found +=
+                    c.det.keypoints.iter().filter(|k| k[2] <= 0.0).count();
+            }
             out.push(Some(cands));
         }
         out

@@ -82,3 +82,73 @@ pub fn update_floor_contact(track: &mut Track, std: f64, weights: &Weights) {
         ukf_update(&mut track.kin, &inn, &nalgebra::Vector1::zeros());
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::state::{Gaussian, KpMatrix, KpVector};
+    use crate::ukf::UtParams;
+    use nalgebra::{Matrix3, Vector3};
+
+    fn camera(centre: Vector3<f64>, look_at: Vector3<f64>) -> Camera {
+        let k = Matrix3::new(1000.0, 0.0, 640.0, 0.0, 1000.0, 360.0, 0.0, 0.0, 1.0);
+        let z = (look_at - centre).normalize();
+        let x = z.cross(&Vector3::z()).normalize();
+        let y = z.cross(&x);
+        let r = Matrix3::from_rows(&[x.transpose(), y.transpose(), z.transpose()]);
+        Camera::from_krt("c", 1280.0, 720.0, &k, &r, &(-(r * centre))).unwrap()
+    }
+
+    #[test]
+    fn keypoint_seen_by_two_cameras_converges_to_its_true_position() {
+        let truth = Vector3::new(0.4, -0.3, 1.2);
+        let cams = [
+            camera(Vector3::new(-4.0, 0.0, 2.5), Vector3::new(0.0, 0.0, 1.0)),
+            camera(Vector3::new(0.0, -4.0, 2.5), Vector3::new(0.0, 0.0, 1.0)),
+        ];
+        // Start 0.5 m off with a vague prior, as a template keypoint would.
+        let mut mean = KpVector::zeros();
+        mean.fixed_rows_mut::<3>(0).copy_from(&(truth + Vector3::new(0.3, 0.3, -0.3)));
+        let mut kp = Keypoint {
+            state: Gaussian {
+                mean,
+                cov: KpMatrix::identity() * 0.25,
+            },
+            observed: false,
+        };
+        let w = Weights::new(6, &UtParams::default());
+        let r = Matrix2::identity() * 4.0;
+        // Without process noise the first, most nonlinear step's error is
+        // only averaged out, as 1/n: it must keep shrinking, to below 1 mm.
+        let mut last = f64::INFINITY;
+        for _ in 0..100 {
+            for cam in &cams {
+                let z = cam.project(&truth).unwrap();
+                assert!(update_keypoint(&mut kp, cam, z, &r, &w, 1e9));
+            }
+            let err = (kp.position() - truth).norm();
+            assert!(err < last, "error grew to {err}");
+            last = err;
+        }
+        assert!(kp.observed);
+        assert!((kp.position() - truth).norm() < 1e-3, "{:?}", kp.position());
+    }
+
+    #[test]
+    fn keypoint_measurement_far_outside_the_gate_is_skipped() {
+        let cam = camera(Vector3::new(-4.0, 0.0, 2.5), Vector3::new(0.0, 0.0, 1.0));
+        let mut kp = Keypoint {
+            state: Gaussian {
+                mean: KpVector::new(0.0, 0.0, 1.0, 0.0, 0.0, 0.0),
+                cov: KpMatrix::identity() * 0.01,
+            },
+            observed: false,
+        };
+        let before = kp.state.clone();
+        let w = Weights::new(6, &UtParams::default());
+        let z = cam.project(&Vector3::new(0.0, 0.0, 1.0)).unwrap() + Vector2::new(400.0, 0.0);
+        assert!(!update_keypoint(&mut kp, &cam, z, &(Matrix2::identity() * 64.0), &w, 13.8));
+        assert_eq!(kp.state, before);
+        assert!(!kp.observed);
+    }
+}
