@@ -108,7 +108,8 @@ mod tests {
         ];
         // Start 0.5 m off with a vague prior, as a template keypoint would.
         let mut mean = KpVector::zeros();
-        mean.fixed_rows_mut::<3>(0).copy_from(&(truth + Vector3::new(0.3, 0.3, -0.3)));
+        mean.fixed_rows_mut::<3>(0)
+            .copy_from(&(truth + Vector3::new(0.3, 0.3, -0.3)));
         let mut kp = Keypoint {
             state: Gaussian {
                 mean,
@@ -147,7 +148,14 @@ mod tests {
         let before = kp.state.clone();
         let w = Weights::new(6, &UtParams::default());
         let z = cam.project(&Vector3::new(0.0, 0.0, 1.0)).unwrap() + Vector2::new(400.0, 0.0);
-        assert!(!update_keypoint(&mut kp, &cam, z, &(Matrix2::identity() * 64.0), &w, 13.8));
+        assert!(!update_keypoint(
+            &mut kp,
+            &cam,
+            z,
+            &(Matrix2::identity() * 64.0),
+            &w,
+            13.8
+        ));
         assert_eq!(kp.state, before);
         assert!(!kp.observed);
     }

@@ -642,6 +642,56 @@ fn shelf_in_alphapose_and_easymocap_layouts_reads_the_same() {
     for (a, b) in emc.iter().zip(&reference) {
         assert_same_frame(a, b, "easymocap");
     }
+    // And the tracker makes the same tracks and poses of them.
+    let cfg = track::config::Config::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/shelf.toml"),
+    )
+    .unwrap();
+    let run = |frames: &[Frame]| -> Vec<Vec<track::TrackEstimate>> {
+        let mut tracker = track::tracker::Tracker::from_config(&cfg, cams.clone());
+        frames.iter().map(|f| tracker.step(f)).collect()
+    };
+    let expected = run(&reference);
+    assert!(
+        expected.iter().map(Vec::len).sum::<usize>() > 300,
+        "Shelf tracked nobody"
+    );
+    let mut layouts = vec![("easymocap", run(&emc))];
+    // AlphaPose has every Shelf frame (someone is always in view), so its
+    // frames step the tracker exactly as the reference's do.
+    assert_eq!(alpha.len(), reference.len());
+    layouts.push(("alphapose", run(&alpha)));
+    for (what, got) in layouts {
+        assert_same_tracks(&got, &expected, what);
+    }
+}
+
+/// Same ids per frame, positions and keypoints within 1e-6 m (the inputs
+/// agree to 1e-9 px).
+fn assert_same_tracks(
+    a: &[Vec<track::TrackEstimate>],
+    b: &[Vec<track::TrackEstimate>],
+    what: &str,
+) {
+    assert_eq!(a.len(), b.len(), "{what}");
+    for (fa, fb) in a.iter().zip(b) {
+        let ids = |f: &[track::TrackEstimate]| f.iter().map(|e| e.id).collect::<Vec<_>>();
+        assert_eq!(ids(fa), ids(fb), "{what}: different tracks");
+        for (ea, eb) in fa.iter().zip(fb) {
+            let near =
+                |x: &[f64; 3], y: &[f64; 3]| x.iter().zip(y).all(|(p, q)| (p - q).abs() < 1e-6);
+            assert!(
+                near(&ea.centre, &eb.centre) && near(&ea.half, &eb.half),
+                "{what}"
+            );
+            for (ka, kb) in ea.keypoints.iter().zip(&eb.keypoints) {
+                assert!(
+                    near(&ka.0, &kb.0) && ka.1 == kb.1,
+                    "{what}: keypoints differ"
+                );
+            }
+        }
+    }
 }
 
 /// Same frame number, views, detection counts and keypoints; numbers equal
