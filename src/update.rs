@@ -136,6 +136,33 @@ mod tests {
     }
 
     #[test]
+    fn floor_contact_puts_the_ellipsoid_on_the_floor() {
+        use crate::birth::BirthPrior;
+        let prior = BirthPrior {
+            half: [0.3, 0.3, 0.85],
+            pos_std: [0.1, 0.1, 0.3],
+            vel_std: 0.1,
+            shape_std: 0.1,
+        };
+        let mut track = Track {
+            id: 1,
+            kin: prior.kinematics(Vector2::new(0.0, 0.0)),
+            keypoints: vec![],
+            born: 0,
+            misses: 0,
+            hits: 1,
+        };
+        // A centre 0.4 m too low: the bottom is 0.4 m under the floor.
+        track.kin.mean[CENTRE + 2] -= 0.4;
+        let w = Weights::new(9, &UtParams::default());
+        for _ in 0..20 {
+            update_floor_contact(&mut track, 0.02, &w);
+        }
+        let bottom = track.kin.centre().z - track.kin.half_axes().z;
+        assert!(bottom.abs() < 0.01, "bottom at {bottom}");
+    }
+
+    #[test]
     fn keypoint_measurement_far_outside_the_gate_is_skipped() {
         let cam = camera(Vector3::new(-4.0, 0.0, 2.5), Vector3::new(0.0, 0.0, 1.0));
         let mut kp = Keypoint {
