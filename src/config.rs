@@ -279,10 +279,29 @@ pub enum KeypointSpec {
     Named(String),
     /// Any other convention, by joint count.
     Count(usize),
+    /// Any other convention with its skeleton:
+    /// `keypoints = { count = 18, limbs = [[0, 1], ...], template = [[x, y, z], ...] }`.
+    Custom(CustomSkeleton),
     /// No keypoints.
     #[default]
     #[serde(skip)]
     None,
+}
+
+/// A keypoint convention given in the config.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CustomSkeleton {
+    /// Number of joints per detection.
+    pub count: usize,
+    /// Pairs of joint indices drawn as limbs (plots); optional.
+    #[serde(default)]
+    pub limbs: Vec<[usize; 2]>,
+    /// Standing pose of a 1.75 m person, metres, relative to the floor point
+    /// under the body centre, facing +x, z up: where a new track's joints
+    /// start and what the body prior pulls them towards. Optional: without
+    /// it, joints start on a vertical line through the body.
+    pub template: Option<Vec<[f64; 3]>>,
 }
 
 impl KeypointSpec {
@@ -291,8 +310,51 @@ impl KeypointSpec {
         match self {
             KeypointSpec::Named(n) => crate::skeleton::Skeleton::by_name(n),
             KeypointSpec::Count(n) => Some(crate::skeleton::Skeleton::generic(*n)),
+            KeypointSpec::Custom(c) => {
+                let mut sk = crate::skeleton::Skeleton::generic(c.count);
+                sk.name = "custom".into();
+                sk.limbs = c.limbs.iter().map(|&[a, b]| (a, b)).collect();
+                if let Some(t) = &c.template {
+                    sk.template = t.clone();
+                }
+                Some(sk)
+            }
             KeypointSpec::None => None,
         }
+    }
+
+    /// Joints per detection, when the convention says.
+    pub fn count(&self) -> Option<usize> {
+        match self {
+            KeypointSpec::Named(n) => crate::skeleton::Skeleton::by_name(n).map(|s| s.count()),
+            KeypointSpec::Count(n) => Some(*n),
+            KeypointSpec::Custom(c) => Some(c.count),
+            KeypointSpec::None => None,
+        }
+    }
+}
+
+/// Checks a custom skeleton: limbs within the joints, one template point per joint.
+fn validate_custom(c: &CustomSkeleton) -> std::result::Result<(), String> {
+    if c.count == 0 {
+        return Err("count must be at least 1".into());
+    }
+    if let Some([a, b]) = c.limbs.iter().find(|l| l[0] >= c.count || l[1] >= c.count) {
+        return Err(format!(
+            "limb [{a}, {b}] names a joint beyond count = {}",
+            c.count
+        ));
+    }
+    match &c.template {
+        Some(t) if t.len() != c.count => Err(format!(
+            "template has {} points for {} joints",
+            t.len(),
+            c.count
+        )),
+        Some(t) if t.iter().flatten().any(|v| !v.is_finite()) => {
+            Err("template has a non-finite coordinate".into())
+        }
+        _ => Ok(()),
     }
 }
 
@@ -659,9 +721,12 @@ impl Config {
             if !["body25", "coco17", "none"].contains(&n.as_str()) {
                 return err(
                     "detections.keypoints",
-                    "must be \"body25\", \"coco17\", \"none\" or a joint count",
+                    "must be \"body25\", \"coco17\", \"none\", a joint count, or { count, limbs, template }",
                 );
             }
+        }
+        if let KeypointSpec::Custom(c) = &self.detections.keypoints {
+            validate_custom(c).or_else(|m| err("detections.keypoints", &m))?;
         }
         if let Some(area) = &self.area {
             validate_area(area).or_else(|m| err("area", &m))?;
@@ -899,6 +964,26 @@ paths = ["a.txt", "/abs/b.txt"]
             .unwrap_err()
             .to_string();
         assert!(msg.contains("tracker.tau_g"), "{msg}");
+    }
+
+    #[test]
+    fn custom_keypoint_convention_with_limbs_and_template() {
+        let text = format!(
+            "{MINIMAL}keypoints = {{ count = 3, limbs = [[0, 1], [1, 2]], template = [[0, 0, 1.6], [0, 0, 1.0], [0, 0, 0.1]] }}\n"
+        );
+        let cfg = Config::from_toml(&text, Path::new("c.toml")).unwrap();
+        let sk = cfg.detections.keypoints.skeleton().unwrap();
+        assert_eq!(sk.count(), 3);
+        assert_eq!(sk.limbs, vec![(0, 1), (1, 2)]);
+        assert_eq!(sk.template[0], [0.0, 0.0, 1.6]);
+        let bad = format!("{MINIMAL}keypoints = {{ count = 2, limbs = [[0, 2]] }}\n");
+        let msg = Config::from_toml(&bad, Path::new("c.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            msg.contains("detections.keypoints") && msg.contains("[0, 2]"),
+            "{msg}"
+        );
     }
 
     #[test]

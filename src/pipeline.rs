@@ -6,7 +6,6 @@ use crate::config::{Config, KeypointSpec};
 use crate::error::{Error, Result};
 use crate::frame::{Frame, TrackEstimate};
 use crate::io::{self, DetectionFormat, ReadOptions};
-use crate::skeleton::Skeleton;
 use crate::tracker::{Stats, Tracker};
 use std::collections::BTreeSet;
 use std::io::IsTerminal;
@@ -132,11 +131,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunSummary> {
 /// Number of keypoints per detection that the config's convention implies;
 /// `None` when it does not say (boxes only, or no convention given).
 pub fn expected_keypoints(spec: &KeypointSpec) -> Option<usize> {
-    match spec {
-        KeypointSpec::Named(n) => Skeleton::by_name(n).map(|s| s.count()),
-        KeypointSpec::Count(n) => Some(*n),
-        KeypointSpec::None => None,
-    }
+    spec.count()
 }
 
 /// Rejects a detection whose keypoint count contradicts
