@@ -140,6 +140,23 @@ impl Tracker {
         self.stats.frames += 1;
         self.predict();
         let views = self.candidates(frame);
+        let (detected, births) = self.associate_and_update(&views);
+        let any_camera_on = views.iter().any(Option::is_some);
+        if !any_camera_on {
+            self.stats.frames_all_cameras_off += 1;
+        }
+        self.mark_missed(&detected, any_camera_on);
+        self.birth(frame.number, &views, &births);
+        self.retire();
+        self.estimates()
+    }
+
+    /// Associates every camera that is on and updates the matched tracks;
+    /// returns which tracks were detected and the unassigned detections.
+    fn associate_and_update(
+        &mut self,
+        views: &[Option<Vec<Candidate>>],
+    ) -> (Vec<bool>, Vec<BirthPoint>) {
         let mut detected = vec![false; self.tracks.len()];
         let mut births = Vec::new();
         if self.params.sequential_cameras {
@@ -149,31 +166,30 @@ impl Tracker {
                     self.correct(c, cands, assoc, &mut detected, &mut births);
                 }
             }
+            return (detected, births);
+        }
+        // The cameras' assignments are independent: spread them over the
+        // cores when there is enough work to pay for the hand-off.
+        let work: usize =
+            views.iter().flatten().map(|v| v.len()).sum::<usize>() * self.tracks.len();
+        let one = |(c, v): (usize, &Option<Vec<Candidate>>)| {
+            v.as_ref().map(|cands| self.associate(c, cands))
+        };
+        let assocs: Vec<_> = if work >= PARALLEL_WORK {
+            views.par_iter().enumerate().map(one).collect()
         } else {
-            // The cameras' assignments are independent: spread them over the
-            // cores when there is enough work to pay for the hand-off.
-            let work: usize =
-                views.iter().flatten().map(|v| v.len()).sum::<usize>() * self.tracks.len();
-            let one = |(c, v): (usize, &Option<Vec<Candidate>>)| {
-                v.as_ref().map(|cands| self.associate(c, cands))
-            };
-            let assocs: Vec<_> = if work >= PARALLEL_WORK {
-                views.par_iter().enumerate().map(one).collect()
-            } else {
-                views.iter().enumerate().map(one).collect()
-            };
-            for (c, (view, assoc)) in views.iter().zip(assocs).enumerate() {
-                if let (Some(cands), Some(assoc)) = (view, assoc) {
-                    self.correct(c, cands, assoc, &mut detected, &mut births);
-                }
+            views.iter().enumerate().map(one).collect()
+        };
+        for (c, (view, assoc)) in views.iter().zip(assocs).enumerate() {
+            if let (Some(cands), Some(assoc)) = (view, assoc) {
+                self.correct(c, cands, assoc, &mut detected, &mut births);
             }
         }
-        let any_camera_on = views.iter().any(Option::is_some);
-        if !any_camera_on {
-            self.stats.frames_all_cameras_off += 1;
-        }
-        self.mark_missed(&detected, any_camera_on);
-        self.birth(frame.number, &views, &births);
+        (detected, births)
+    }
+
+    /// Deletes lost tracks and duplicates, counting both.
+    fn retire(&mut self) {
         let before = self.tracks.len();
         delete_lost(&mut self.tracks, self.max_misses);
         let lost = before - self.tracks.len();
@@ -184,7 +200,6 @@ impl Tracker {
         );
         self.stats.tracks_deleted_lost += lost;
         self.stats.tracks_deleted_duplicate += before - lost - self.tracks.len();
-        self.estimates()
     }
 
     fn predict(&mut self) {
