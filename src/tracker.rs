@@ -12,7 +12,7 @@ use crate::keypoints::{apply_body_prior, initial_keypoints, KeypointInit};
 use crate::lifecycle::{delete_lost, remove_duplicates};
 use crate::motion::{shape_jump, MotionModel, MotionNoise};
 use crate::skeleton::Skeleton;
-use crate::state::{Track, CENTRE, KIN_DIM, KP_DIM};
+use crate::state::{Gaussian, Keypoint, Track, CENTRE, KIN_DIM, KP_DIM};
 use crate::ukf::{UtParams, Weights};
 use crate::update::{update_box, update_floor_contact, update_keypoints, KeypointParams};
 use nalgebra::Vector2;
@@ -321,46 +321,10 @@ impl Tracker {
                 continue;
             }
             let chosen = one_per_camera(points, &group);
-            let centroid =
-                chosen.iter().map(|p| p.floor).sum::<Vector2<f64>>() / chosen.len() as f64;
-            if (chosen.len() as f64)
-                < self.params.birth_min_fraction * self.seeing(centroid, views) as f64
-            {
+            let Some((kin, keypoints)) = self.new_person(&chosen, views) else {
                 continue;
-            }
-            let centre = chosen.iter().map(|p| p.floor).sum::<Vector2<f64>>() / chosen.len() as f64;
-            if self.near_active(centre) {
-                continue;
-            }
-            let mut kin = self.prior.kinematics(centre);
-            for p in &chosen {
-                let camera = &self.cameras[p.camera];
-                let Some(cands) = &views[p.camera] else {
-                    continue;
-                };
-                if let Some(inn) = box_innovation(&kin, camera, &self.kin_weights, &self.assoc) {
-                    crate::ukf::ukf_update(&mut kin, &inn, &cands[p.candidate].z);
-                }
-            }
-            // The boxes can move the new track onto an existing one: then the
-            // group was that person's leftovers, not a new person.
-            let refined = Vector2::new(kin.mean[CENTRE], kin.mean[CENTRE + 1]);
-            if self.near_active(refined) {
-                continue;
-            }
-            let keypoints = match &self.skeleton {
-                Some(sk) => {
-                    let views: Vec<(&Camera, &crate::frame::Detection)> = chosen
-                        .iter()
-                        .filter_map(|p| {
-                            let cands = views[p.camera].as_ref()?;
-                            Some((&self.cameras[p.camera], cands[p.candidate].det))
-                        })
-                        .collect();
-                    initial_keypoints(sk, &kin.mean, &views, &self.kp_init)
-                }
-                None => Vec::new(),
             };
+            let centre = Vector2::new(kin.mean[CENTRE], kin.mean[CENTRE + 1]);
             // A person appearing where a track was recently lost is that
             // person again: re-identify instead of starting a new identity.
             if let Some(lost) = self.lost_near(centre) {
@@ -383,6 +347,52 @@ impl Tracker {
             self.next_id += 1;
             self.stats.tracks_started += 1;
         }
+    }
+
+    /// The state of a person seen by the birth points `chosen` (one per
+    /// camera), or `None` when they are not a new person: too few of the
+    /// cameras that see the spot agree, or the spot (before or after the
+    /// boxes refine it) is an active track's.
+    fn new_person(
+        &self,
+        chosen: &[BirthPoint],
+        views: &[Option<Vec<Candidate>>],
+    ) -> Option<(Gaussian<KIN_DIM>, Vec<Keypoint>)> {
+        let centre = chosen.iter().map(|p| p.floor).sum::<Vector2<f64>>() / chosen.len() as f64;
+        let agreeing = chosen.len() as f64;
+        if agreeing < self.params.birth_min_fraction * self.seeing(centre, views) as f64
+            || self.near_active(centre)
+        {
+            return None;
+        }
+        let detections: Vec<(&Camera, &Candidate)> = chosen
+            .iter()
+            .filter_map(|p| {
+                Some((
+                    &self.cameras[p.camera],
+                    &views[p.camera].as_ref()?[p.candidate],
+                ))
+            })
+            .collect();
+        let mut kin = self.prior.kinematics(centre);
+        for (camera, cand) in &detections {
+            if let Some(inn) = box_innovation(&kin, camera, &self.kin_weights, &self.assoc) {
+                crate::ukf::ukf_update(&mut kin, &inn, &cand.z);
+            }
+        }
+        // The boxes can move the new track onto an existing one: then the
+        // group was that person's leftovers, not a new person.
+        if self.near_active(Vector2::new(kin.mean[CENTRE], kin.mean[CENTRE + 1])) {
+            return None;
+        }
+        let keypoints = match &self.skeleton {
+            Some(sk) => {
+                let dets: Vec<_> = detections.iter().map(|(cam, c)| (*cam, c.det)).collect();
+                initial_keypoints(sk, &kin.mean, &dets, &self.kp_init)
+            }
+            None => Vec::new(),
+        };
+        Some((kin, keypoints))
     }
 
     /// Cameras that are on and would see a standing person at `floor`
