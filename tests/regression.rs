@@ -124,3 +124,38 @@ fn shelf_pcp_at_least_93_and_no_actor_below_88() {
     }
     std::fs::remove_dir_all(dir).ok();
 }
+
+/// Simulated scenes (no external data): the embedded demo and a large one.
+/// Measured 100 / 100 and 89.4 / 94.3 (MOTA / IDF1); the thresholds leave a
+/// few points for the platform's floating-point differences, not for
+/// regressions.
+#[test]
+fn simulated_scenes_keep_their_accuracy() {
+    let cases: [(&[&str], f64, f64); 2] = [
+        (&[], 98.0, 98.0),
+        (
+            &[
+                "simulation.people=20",
+                "simulation.ring=8",
+                "simulation.area=[20.0, 20.0]",
+                "simulation.frames=200",
+            ],
+            85.0,
+            90.0,
+        ),
+    ];
+    for (overrides, mota, idf1) in cases {
+        let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+        let cfg = track::demo::default_config(&overrides).unwrap();
+        let s = track::demo::run(&cfg, &RunOptions::default())
+            .unwrap()
+            .scores;
+        eprintln!("{overrides:?}: MOTA {:.2} IDF1 {:.2}", s.mota, s.idf1);
+        assert!(
+            s.mota >= mota && s.idf1 >= idf1,
+            "{overrides:?}: MOTA {} IDF1 {}",
+            s.mota,
+            s.idf1
+        );
+    }
+}
