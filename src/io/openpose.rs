@@ -5,7 +5,8 @@
 //!   `_keypoints.json` (`000300_keypoints.json` -> 300,
 //!   `cam2_000300_keypoints.json` -> 300). A keypoint file name without digits,
 //!   or two files with the same number in one folder, is an error. Other files
-//!   in the folders are ignored.
+//!   in the folders are ignored. [`ReadOptions::frame_offset`] is added, as
+//!   for the other per-frame-file formats (the listing is shared with them).
 //! - Frames: the union of the frame numbers of all folders, ascending. A
 //!   camera without a file for a frame that another camera has is off
 //!   (`None`); a file with no people is `Some(vec![])`.
@@ -23,6 +24,8 @@
 //! when its frame is reached, so the sequence is never held in memory.
 //! Unknown keys (`version`, `person_id`, face and hand keypoints) are ignored.
 
+use crate::io::easymocap::list_numbered;
+use crate::io::last_digits;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -51,7 +54,7 @@ pub fn open(paths: &[PathBuf], cameras: &[Camera], opts: &ReadOptions) -> Result
     check_one_path_per_camera(paths, cameras, "OpenPose folders")?;
     let mut files = Vec::with_capacity(paths.len());
     for dir in paths {
-        files.push(list_folder(dir)?);
+        files.push(list_numbered(dir, SUFFIX, opts, "OpenPose --write_json")?);
     }
     let mut frames: Vec<i64> = files.iter().flat_map(|m| m.keys().copied()).collect();
     frames.sort_unstable();
@@ -67,73 +70,14 @@ pub fn open(paths: &[PathBuf], cameras: &[Camera], opts: &ReadOptions) -> Result
 
 /// The frame number in a keypoint file name, `None` for files that are not
 /// keypoint files, `Some(Err)` for keypoint files without a usable number.
+/// The same rule as the folder listing ([`list_numbered`]).
 pub fn frame_number(file_name: &str) -> Option<std::result::Result<i64, String>> {
-    let stem = file_name.strip_suffix(SUFFIX)?;
-    let end = match stem.rfind(|c: char| c.is_ascii_digit()) {
-        Some(i) => i + 1,
-        None => {
-            return Some(Err(format!(
-                "`{file_name}` has no frame number: expected digits before `{SUFFIX}`"
-            )))
-        }
-    };
-    let start = stem[..end]
-        .rfind(|c: char| !c.is_ascii_digit())
-        .map_or(0, |i| i + 1);
-    Some(stem[start..end].parse::<i64>().map_err(|_| {
-        format!(
-            "`{file_name}`: frame number `{}` is too large",
-            &stem[start..end]
-        )
+    file_name.strip_suffix(SUFFIX)?;
+    Some(last_digits(file_name).unwrap_or_else(|| {
+        Err(format!(
+            "`{file_name}` has no frame number: expected digits before `{SUFFIX}`"
+        ))
     }))
-}
-
-/// Lists the keypoint files of one camera folder by frame number.
-fn list_folder(dir: &Path) -> Result<BTreeMap<i64, PathBuf>> {
-    if !dir.is_dir() {
-        if !dir.exists() {
-            return Err(Error::io(
-                dir,
-                std::io::Error::new(std::io::ErrorKind::NotFound, "no such folder"),
-            ));
-        }
-        return Err(Error::input(
-            dir,
-            None,
-            "is not a folder: OpenPose input is one folder of *_keypoints.json per camera",
-        ));
-    }
-    let mut files = BTreeMap::new();
-    for entry in std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))? {
-        let entry = entry.map_err(|e| Error::io(dir, e))?;
-        // Names that are not UTF-8 cannot be OpenPose output.
-        let Some(name) = entry.file_name().to_str().map(str::to_owned) else {
-            continue;
-        };
-        let Some(number) = frame_number(&name) else {
-            continue;
-        };
-        let path = entry.path();
-        let number = number.map_err(|msg| Error::input(&path, None, msg))?;
-        if let Some(other) = files.insert(number, path.clone()) {
-            return Err(Error::input(
-                &path,
-                None,
-                format!(
-                    "frame {number} is also given by {}: one file per frame and camera",
-                    other.display()
-                ),
-            ));
-        }
-    }
-    if files.is_empty() {
-        return Err(Error::input(
-            dir,
-            None,
-            format!("no *{SUFFIX} files in this folder (is it the OpenPose --write_json output?)"),
-        ));
-    }
-    Ok(files)
 }
 
 /// The lazy frame iterator: holds file names only.
