@@ -2,7 +2,7 @@
 //! atomically, summary out. Timing covers the per-frame tracker step only.
 
 use crate::camera::Camera;
-use crate::config::{Config, KeypointSpec};
+use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::frame::{Frame, TrackEstimate};
 use crate::io::{self, DetectionFormat, ReadOptions};
@@ -128,12 +128,6 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunSummary> {
     track_frames(cfg, cameras, frames, &source, opts, |_, _| {})
 }
 
-/// Number of keypoints per detection that the config's convention implies;
-/// `None` when it does not say (boxes only, or no convention given).
-pub fn expected_keypoints(spec: &KeypointSpec) -> Option<usize> {
-    spec.count()
-}
-
 /// Rejects a detection whose keypoint count contradicts
 /// `detections.keypoints`: the readers only check that the count is
 /// consistent, not that it is the convention the config promises.
@@ -182,7 +176,7 @@ pub fn track_frames(
 ) -> Result<RunSummary> {
     let start = Instant::now();
     let schedule = camera_off_schedule(cfg, &cameras)?;
-    let expected = expected_keypoints(&cfg.detections.keypoints);
+    let expected = cfg.detections.keypoints.count();
     let (mut tracks_out, mut poses_out) = io::create_writers(
         cfg.output.format,
         cfg.output.tracks.as_deref(),

@@ -23,7 +23,7 @@ use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::frame::TrackEstimate;
 use crate::io;
-use crate::pipeline::{apply_camera_off, camera_off_schedule, check_keypoints, expected_keypoints};
+use crate::pipeline::{apply_camera_off, camera_off_schedule, check_keypoints};
 use crate::tracker::Tracker;
 
 /// Totals of a streaming run, for the summary line on stderr.
@@ -91,7 +91,7 @@ where
 {
     let cameras = crate::demo::cameras(cfg)?;
     let schedule = camera_off_schedule(cfg, &cameras)?;
-    let expected = expected_keypoints(&cfg.detections.keypoints);
+    let expected = cfg.detections.keypoints.count();
     let frames = io::frames_from_reader(input, source, &cameras);
     let mut tracker = Tracker::from_config(cfg, cameras);
     let mut latencies = Vec::new();

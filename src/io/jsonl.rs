@@ -31,7 +31,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use super::output::AtomicFile;
-use super::{check_box, json_message, FrameStream};
+use super::{check_box, first_path, json_message, FrameStream};
 use crate::camera::Camera;
 use crate::error::{Error, Result};
 use crate::frame::{Detection, Frame};
@@ -60,10 +60,7 @@ struct RawDetection {
 pub fn open(paths: &[PathBuf], cameras: &[Camera]) -> Result<FrameStream> {
     let [path] = paths else {
         return Err(Error::input(
-            paths
-                .first()
-                .map(PathBuf::as_path)
-                .unwrap_or(Path::new("-")),
+            first_path(paths),
             None,
             format!(
                 "{} jsonl files given: the native format is one file for all cameras",

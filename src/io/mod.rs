@@ -231,10 +231,7 @@ pub fn open_detections(
     }
     if cameras.is_empty() {
         return Err(Error::input(
-            paths
-                .first()
-                .map(PathBuf::as_path)
-                .unwrap_or(Path::new("-")),
+            first_path(paths),
             None,
             "no cameras given: detections need a calibration",
         ));
@@ -286,6 +283,12 @@ pub(crate) fn last_digits(name: &str) -> Option<std::result::Result<i64, String>
     )
 }
 
+/// The path an error about a list of input paths is reported against: the
+/// first one, or `-` (standard input) when the list is empty.
+pub(crate) fn first_path(paths: &[PathBuf]) -> &Path {
+    paths.first().map_or(Path::new("-"), PathBuf::as_path)
+}
+
 /// Adds the configured offset to a frame number, failing on overflow.
 pub(crate) fn offset_frame(number: i64, opts: &ReadOptions) -> std::result::Result<i64, String> {
     number.checked_add(opts.frame_offset).ok_or_else(|| {
@@ -330,10 +333,7 @@ pub(crate) fn check_one_path_per_camera(
     }
     let names: Vec<&str> = cameras.iter().map(|c| c.name.as_str()).collect();
     Err(Error::input(
-        paths
-            .first()
-            .map(PathBuf::as_path)
-            .unwrap_or(Path::new("-")),
+        first_path(paths),
         None,
         format!(
             "{} {what} given for {} cameras ({}): give one per camera, in calibration order",

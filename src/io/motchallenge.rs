@@ -14,7 +14,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use super::{check_box, check_one_path_per_camera, read_text, FrameStream};
+use super::{check_box, check_one_path_per_camera, first_path, read_text, FrameStream};
 use crate::camera::Camera;
 use crate::error::{Error, Result};
 use crate::frame::{Detection, Frame};
@@ -42,10 +42,7 @@ pub fn open(paths: &[PathBuf], cameras: &[Camera]) -> Result<FrameStream> {
     let (Some(first), Some(last)) = (first, last) else {
         let names: Vec<String> = paths.iter().map(|p| p.display().to_string()).collect();
         return Err(Error::input(
-            paths
-                .first()
-                .map(PathBuf::as_path)
-                .unwrap_or(Path::new("-")),
+            first_path(paths),
             None,
             format!(
                 "empty sequence: no detection rows in any of {}",
