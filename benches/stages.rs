@@ -21,11 +21,12 @@ use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use nalgebra::{Matrix2, Vector2, Vector3};
-use track::associate::{associate, box_innovation, candidates, AssocParams};
+use track::associate::{associate, box_innovation, candidates, AssocParams, AssocScratch};
 use track::birth::BirthPrior;
 use track::config::TrackerParams;
 use track::frame::Frame;
 use track::lap;
+use track::measurement::BoxSigmaPoints;
 use track::motion::MotionModel;
 use track::sim::rng::Rng;
 use track::sim::{ring_cameras, simulate, SimConfig};
@@ -198,7 +199,23 @@ fn stage_associate(c: &mut Criterion) {
     g.measurement_time(Duration::from_secs(2));
     let id = format!("{}tracks_{}dets", tracker.tracks().len(), cands.len());
     g.bench_function(BenchmarkId::new("associate", id), |b| {
-        b.iter(|| associate(black_box(tracker.tracks()), &cams[0], &cands, &w, &ap))
+        let sigmas: Vec<_> = tracker
+            .tracks()
+            .iter()
+            .map(|t| BoxSigmaPoints::new(&t.kin, &w))
+            .collect();
+        let mut scratch = AssocScratch::default();
+        b.iter(|| {
+            associate(
+                black_box(tracker.tracks()),
+                &sigmas,
+                &cams[0],
+                &cands,
+                &w,
+                &ap,
+                &mut scratch,
+            )
+        })
     });
     g.finish();
 }

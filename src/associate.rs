@@ -9,7 +9,7 @@
 use crate::camera::Camera;
 use crate::frame::Detection;
 use crate::lap;
-use crate::measurement::{box_measurement, project_box, project_box_of, BoxVector, BOX_STATE};
+use crate::measurement::{box_measurement, project_box, BoxSigmaPoints, BoxVector, BOX_STATE};
 use crate::state::{Gaussian, Track, KIN_DIM, SHAPE};
 use crate::ukf::{unscented_innovation_marginal_slr, Innovation, Weights};
 use nalgebra::{Matrix4, Matrix4x6, Matrix6x4, Vector2, Vector6};
@@ -75,6 +75,17 @@ pub struct Match {
     pub shape_jump: bool,
 }
 
+/// Buffers of one camera's association, kept between frames so the hot
+/// loop does not allocate (allocation was a tenth of CMC1's instructions).
+#[derive(Debug, Default)]
+pub struct AssocScratch {
+    solver: lap::Solver,
+    cost: Vec<f64>,
+    jumped: Vec<bool>,
+    near: Vec<usize>,
+    innovations: Vec<[Option<BoxInnovation>; 2]>,
+}
+
 /// Result of one camera's association.
 #[derive(Debug, Clone, Default)]
 pub struct Association {
@@ -106,22 +117,32 @@ pub fn box_innovation(
     weights: &Weights,
     p: &AssocParams,
 ) -> Option<BoxInnovation> {
-    box_prediction(kin, camera, weights, p).map(|(inn, _)| inn)
+    let sigma = BoxSigmaPoints::new(kin, weights)?;
+    box_prediction(kin, &sigma, camera, weights, p).map(|(inn, _)| inn)
 }
 
-/// [`box_innovation`] with the box's regression Jacobian on [`BOX_STATE`].
+/// [`box_innovation`] from the track's box sigma points, with the box's
+/// regression Jacobian on [`BOX_STATE`].
 fn box_prediction(
     kin: &Gaussian<KIN_DIM>,
+    sigma: &BoxSigmaPoints,
     camera: &Camera,
     weights: &Weights,
     p: &AssocParams,
 ) -> Option<(BoxInnovation, Matrix4x6<f64>)> {
-    let z0 = project_box(camera, &kin.mean)?;
+    let z0 = sigma.project(camera, 0)?;
     if !box_overlaps_image(&z0, camera) {
         return None;
     }
     let r = box_noise(&z0, p);
-    unscented_innovation_marginal_slr(kin, &BOX_STATE, weights, &r, |x| project_box_of(camera, x))
+    let image = |i| {
+        if i == 0 {
+            Some(z0)
+        } else {
+            sigma.project(camera, i)
+        }
+    };
+    unscented_innovation_marginal_slr(kin, &BOX_STATE, &sigma.points, weights, &r, image)
 }
 
 /// The innovation under the shape-change mode, from the normal one: the
@@ -176,36 +197,50 @@ fn box_overlaps_image(z: &BoxVector, camera: &Camera) -> bool {
 /// nominal detection probability a pair is worth taking below `tau_C`, and a
 /// track hidden behind a nearer one (lower `P_D,i`) needs a better match.
 /// Solved as a rectangular assignment with one "missed" column per track.
+/// `sigmas[i]` are track `i`'s box sigma points ([`BoxSigmaPoints::new`] of
+/// its kinematic state; `None`: the track cannot be predicted).
 pub fn associate(
     tracks: &[Track],
+    sigmas: &[Option<BoxSigmaPoints>],
     camera: &Camera,
     candidates: &[Candidate],
     weights: &Weights,
     p: &AssocParams,
+    scratch: &mut AssocScratch,
 ) -> Association {
     let (n, m) = (tracks.len(), candidates.len());
     let pd = detection_probabilities(tracks, camera, p);
     let cols = m + n;
-    let mut cost = vec![f64::INFINITY; n * cols];
-    let mut jumped = vec![false; n * cols];
-    let mut innovations: Vec<[Option<BoxInnovation>; 2]> = Vec::with_capacity(n);
+    let AssocScratch {
+        solver,
+        cost,
+        jumped,
+        near,
+        innovations,
+    } = scratch;
+    cost.clear();
+    cost.resize(n * cols, f64::INFINITY);
+    jumped.clear();
+    jumped.resize(n * cols, false);
+    innovations.clear();
     let jump_penalty = -p.shape_jump_prob.ln();
     for (i, track) in tracks.iter().enumerate() {
         cost[i * cols + m + i] = 0.0;
         let c = track.kin.centre();
         let centre = Vector2::new(c.x, c.y);
-        let near: Vec<usize> = (0..m)
-            .filter(|&j| {
-                let c = &candidates[j];
-                (c.floor - centre).norm() <= p.tau_g + p.floor_sigmas * c.floor_std
-            })
-            .collect();
+        near.clear();
+        // Candidates passing the ground gate of this track.
+        near.extend((0..m).filter(|&j| {
+            let c = &candidates[j];
+            (c.floor - centre).norm() <= p.tau_g + p.floor_sigmas * c.floor_std
+        }));
         // The unscented transform is the expensive part: skip it for tracks
         // that no detection of this camera passes the ground gate for.
-        let pred = if near.is_empty() {
-            None
-        } else {
-            box_prediction(&track.kin, camera, weights, p)
+        let pred = match &sigmas[i] {
+            Some(sigma) if !near.is_empty() => {
+                box_prediction(&track.kin, sigma, camera, weights, p)
+            }
+            _ => None,
         };
         let (inn, jac) = match pred {
             Some((inn, jac)) => (Some(inn), Some(jac)),
@@ -213,11 +248,12 @@ pub fn associate(
         };
         let tau = p.tau_c + logit(pd[i]) - logit(p.p_detect);
         let pair_cost = |inn: &BoxInnovation, z: &BoxVector, penalty: f64| {
-            let c = inn.nll(z) + penalty - tau;
-            (c < 0.0 && inn.mahalanobis2(z) <= p.gate_mahalanobis).then_some(c)
+            let m2 = inn.mahalanobis2(z);
+            let c = inn.nll_at(m2) + penalty - tau;
+            (c < 0.0 && m2 <= p.gate_mahalanobis).then_some(c)
         };
         if let Some(inn) = &inn {
-            for &j in &near {
+            for &j in near.iter() {
                 if let Some(c) = pair_cost(inn, &candidates[j].z, 0.0) {
                     cost[i * cols + j] = c;
                 }
@@ -234,7 +270,7 @@ pub fn associate(
             _ => None,
         };
         if let Some(jinn) = &jump {
-            for &j in &near {
+            for &j in near.iter() {
                 if let Some(c) = pair_cost(jinn, &candidates[j].z, jump_penalty) {
                     if c < cost[i * cols + j] {
                         cost[i * cols + j] = c;
@@ -245,10 +281,10 @@ pub fn associate(
         }
         innovations.push([inn, jump]);
     }
-    let assignment = lap::solve(&cost, n, cols);
+    let assignment = solver.solve(cost, n, cols);
     let mut taken = vec![false; m];
     let mut matches = Vec::new();
-    for (i, a) in assignment.into_iter().enumerate() {
+    for (i, &a) in assignment.iter().enumerate() {
         if let Some(j) = a.filter(|&j| j < m) {
             let shape_jump = jumped[i * cols + j];
             if let Some(inn) = innovations[i][shape_jump as usize].take() {

@@ -9,6 +9,7 @@ pub mod eval;
 pub mod frame;
 pub mod io;
 pub mod lap;
+pub mod linalg;
 pub mod sim;
 pub mod skeleton;
 

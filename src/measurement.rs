@@ -7,7 +7,8 @@
 
 use crate::camera::Camera;
 use crate::frame::Detection;
-use crate::state::{KinVector, KpVector, CENTRE, SHAPE};
+use crate::state::{Gaussian, KinVector, KpVector, CENTRE, KIN_DIM, SHAPE};
+use crate::ukf::{SigmaPoints, Weights};
 use nalgebra::{Vector2, Vector3, Vector4, Vector6};
 
 /// Box measurement vector `[left, top, ln w, ln h]`.
@@ -28,28 +29,106 @@ pub fn project_box(camera: &Camera, x: &KinVector) -> Option<BoxVector> {
 /// `[x, y, z, ln a_x, ln a_y, ln a_z]`.
 #[inline]
 pub fn project_box_of(camera: &Camera, x: &Vector6<f64>) -> Option<BoxVector> {
-    let c = Vector3::new(x[0], x[1], x[2]);
+    let centre = Vector3::new(x[0], x[1], x[2]);
+    let axes = Vector3::new(x[3].exp(), x[4].exp(), x[5].exp());
+    project_ellipsoid(camera, &centre, &axes)
+}
+
+/// The box of the axis-aligned ellipsoid with this centre and these half-axes
+/// (metres); `None` when any extreme point is behind the camera.
+#[inline]
+pub fn project_ellipsoid(
+    camera: &Camera,
+    centre: &Vector3<f64>,
+    axes: &Vector3<f64>,
+) -> Option<BoxVector> {
     // The projection is affine in the point before the division, so project
     // the centre and the three axis offsets once and combine.
-    let hc = camera.project_h(&c);
+    let hc = camera.project_h(centre);
     let m = camera.p.fixed_view::<3, 3>(0, 0);
     let (mut umin, mut umax, mut vmin, mut vmax) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     for axis in 0..3 {
-        let a = x[3 + axis].exp();
-        let off = m.column(axis) * a;
+        let off = m.column(axis) * axes[axis];
         for h in [hc + off, hc - off] {
             if h.z <= 1e-6 {
                 return None;
             }
-            let (u, v) = (h.x / h.z, h.y / h.z);
-            umin = umin.min(u);
-            umax = umax.max(u);
-            vmin = vmin.min(v);
-            vmax = vmax.max(v);
+            let r = 1.0 / h.z;
+            let (u, v) = (h.x * r, h.y * r);
+            // Plain comparisons, not f64::min/max: their NaN handling cost
+            // a tenth of the projection, and a NaN pixel (from a NaN
+            // state) leaves the box empty, which the check below rejects.
+            if u < umin {
+                umin = u;
+            }
+            if u > umax {
+                umax = u;
+            }
+            if v < vmin {
+                vmin = v;
+            }
+            if v > vmax {
+                vmax = v;
+            }
         }
     }
     let (w, h) = (umax - umin, vmax - vmin);
     (w > 0.0 && h > 0.0).then(|| Vector4::new(umin, vmin, w.ln(), h.ln()))
+}
+
+/// Number of sigma points of the box state.
+pub const BOX_SIGMA_COUNT: usize = SigmaPoints::<6>::COUNT;
+
+/// The sigma points of a track's [`BOX_STATE`] marginal as ellipsoids
+/// (centre and half-axes in metres), ready to project into any camera.
+///
+/// A track is scored in every camera from the same prediction, so the
+/// factorisation and the exponentials of the log half-axes are done once
+/// per track, not once per camera; they were a fifth of the tracker's
+/// instructions on CMC1.
+#[derive(Debug, Clone)]
+pub struct BoxSigmaPoints {
+    /// The sigma points in the log-shape coordinates of the state.
+    pub points: SigmaPoints<6>,
+    /// Centre of each point's ellipsoid.
+    pub centres: [Vector3<f64>; BOX_SIGMA_COUNT],
+    /// Half-axes of each point's ellipsoid.
+    pub axes: [Vector3<f64>; BOX_SIGMA_COUNT],
+}
+
+impl BoxSigmaPoints {
+    /// The box sigma points of a kinematic Gaussian; `None` when its
+    /// covariance has no square root.
+    pub fn new(kin: &Gaussian<KIN_DIM>, w: &Weights) -> Option<Self> {
+        let points = SigmaPoints::marginal(kin, &BOX_STATE, w)?;
+        let mean_axes = points.mean.fixed_rows::<3>(3).map(f64::exp);
+        let centres = std::array::from_fn(|i| points.point(i).fixed_rows::<3>(0).into_owned());
+        let mut axes = [mean_axes; BOX_SIGMA_COUNT];
+        for j in 0..6 {
+            for a in 0..3 {
+                // exp(s + d) = exp(s) exp(d) and exp(s - d) = exp(s) / exp(d);
+                // the factor is lower triangular, so a log half-axis above
+                // the column's diagonal keeps the mean's value.
+                let d = points.spread[(3 + a, j)];
+                if d != 0.0 {
+                    let e = d.exp();
+                    axes[2 * j + 1][a] = mean_axes[a] * e;
+                    axes[2 * j + 2][a] = mean_axes[a] / e;
+                }
+            }
+        }
+        Some(BoxSigmaPoints {
+            points,
+            centres,
+            axes,
+        })
+    }
+
+    /// The box of point `i` in `camera`.
+    #[inline]
+    pub fn project(&self, camera: &Camera, i: usize) -> Option<BoxVector> {
+        project_ellipsoid(camera, &self.centres[i], &self.axes[i])
+    }
 }
 
 /// The measurement vector of a detection's box.
@@ -99,6 +178,28 @@ mod tests {
         let top = 500.0 + (1.0 - 1.9) * 1000.0 / 10.0;
         assert!((b[1] - top).abs() < 1e-9);
         assert!((b[3].exp() - 180.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn sigma_ellipsoids_are_the_sigma_points_projected() {
+        let cam = camera();
+        let mut kin = Gaussian {
+            mean: KinVector::zeros(),
+            cov: crate::state::KinMatrix::identity() * 0.01,
+        };
+        kin.mean[CENTRE + 2] = 1.0;
+        kin.mean[SHAPE + 2] = 0.9f64.ln();
+        kin.cov[(CENTRE, SHAPE)] = 0.004;
+        kin.cov[(SHAPE, CENTRE)] = 0.004;
+        kin.cov[(SHAPE + 1, SHAPE + 2)] = -0.003;
+        kin.cov[(SHAPE + 2, SHAPE + 1)] = -0.003;
+        let w = Weights::new(KIN_DIM, &crate::ukf::UtParams::default());
+        let sp = BoxSigmaPoints::new(&kin, &w).unwrap();
+        for i in 0..BOX_SIGMA_COUNT {
+            let direct = project_box_of(&cam, &sp.points.point(i)).unwrap();
+            let shared = sp.project(&cam, i).unwrap();
+            assert!((direct - shared).norm() < 1e-9, "point {i}");
+        }
     }
 
     #[test]

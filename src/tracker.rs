@@ -2,7 +2,7 @@
 //! pipeline stages in order.
 
 use crate::associate::{
-    associate, box_innovation, candidates, AssocParams, Association, Candidate,
+    associate, box_innovation, candidates, AssocParams, AssocScratch, Association, Candidate,
 };
 use crate::birth::{distinct_cameras, mean_shift, one_per_camera, BirthPoint, BirthPrior};
 use crate::camera::Camera;
@@ -10,6 +10,7 @@ use crate::config::{Area, Config, TrackerParams};
 use crate::frame::{Frame, TrackEstimate};
 use crate::keypoints::{apply_body_prior, initial_keypoints, KeypointInit};
 use crate::lifecycle::{delete_lost, remove_duplicates};
+use crate::measurement::BoxSigmaPoints;
 use crate::motion::{shape_jump, MotionModel, MotionNoise};
 use crate::skeleton::Skeleton;
 use crate::state::{Gaussian, Keypoint, Track, CENTRE, KIN_DIM, KP_DIM};
@@ -67,6 +68,8 @@ pub struct Tracker {
     skeleton: Option<Skeleton>,
     kp_init: KeypointInit,
     tracks: Vec<Track>,
+    /// Association buffers, one per camera.
+    scratch: Vec<AssocScratch>,
     max_misses: usize,
     next_id: u64,
     stats: Stats,
@@ -95,6 +98,7 @@ impl Tracker {
             skeleton: None,
             kp_init: params.keypoint_init(),
             tracks: Vec::new(),
+            scratch: Vec::new(),
             max_misses: (params.max_missed_seconds * params.fps).round() as usize,
             next_id: 1,
             stats: Stats::default(),
@@ -159,27 +163,47 @@ impl Tracker {
     ) -> (Vec<bool>, Vec<BirthPoint>) {
         let mut detected = vec![false; self.tracks.len()];
         let mut births = Vec::new();
+        // The buffers are taken out of `self` while `self` is borrowed.
+        let mut scratch = std::mem::take(&mut self.scratch);
+        scratch.resize_with(views.len(), AssocScratch::default);
         if self.params.sequential_cameras {
-            for (c, view) in views.iter().enumerate() {
+            for (c, (view, scratch)) in views.iter().zip(&mut scratch).enumerate() {
                 if let Some(cands) = view {
-                    let assoc = self.associate(c, cands);
+                    let sigmas = self.box_sigma_points();
+                    let assoc = self.associate(&sigmas, c, cands, scratch);
                     self.correct(c, cands, assoc, &mut detected, &mut births);
                 }
             }
+            self.scratch = scratch;
             return (detected, births);
         }
         // The cameras' assignments are independent: spread them over the
         // cores when there is enough work to pay for the hand-off.
         let work: usize =
             views.iter().flatten().map(|v| v.len()).sum::<usize>() * self.tracks.len();
-        let one = |(c, v): (usize, &Option<Vec<Candidate>>)| {
-            v.as_ref().map(|cands| self.associate(c, cands))
+        // Every camera scores a track from the same prediction: its sigma
+        // points are computed once here, not once per camera.
+        let sigmas = self.box_sigma_points();
+        let one = |(c, (v, scratch)): (usize, (&Option<Vec<Candidate>>, &mut AssocScratch))| {
+            v.as_ref()
+                .map(|cands| self.associate(&sigmas, c, cands, scratch))
         };
         let assocs: Vec<_> = if work >= PARALLEL_WORK {
-            views.par_iter().enumerate().map(one).collect()
+            views
+                .par_iter()
+                .zip(&mut scratch)
+                .enumerate()
+                .map(one)
+                .collect()
         } else {
-            views.iter().enumerate().map(one).collect()
+            views
+                .iter()
+                .zip(&mut scratch)
+                .enumerate()
+                .map(one)
+                .collect()
         };
+        self.scratch = scratch;
         for (c, (view, assoc)) in views.iter().zip(assocs).enumerate() {
             if let (Some(cands), Some(assoc)) = (view, assoc) {
                 self.correct(c, cands, assoc, &mut detected, &mut births);
@@ -246,14 +270,30 @@ impl Tracker {
 
     /// Associates camera `c`, updates the matched tracks, and records the
     /// unmatched candidates as birth points.
-    fn associate(&self, c: usize, cands: &[Candidate]) -> Association {
+    fn associate(
+        &self,
+        sigmas: &[Option<BoxSigmaPoints>],
+        c: usize,
+        cands: &[Candidate],
+        scratch: &mut AssocScratch,
+    ) -> Association {
         associate(
             &self.tracks,
+            sigmas,
             &self.cameras[c],
             cands,
             &self.kin_weights,
             &self.assoc,
+            scratch,
         )
+    }
+
+    /// The box sigma points of every track's current state.
+    fn box_sigma_points(&self) -> Vec<Option<BoxSigmaPoints>> {
+        self.tracks
+            .iter()
+            .map(|t| BoxSigmaPoints::new(&t.kin, &self.kin_weights))
+            .collect()
     }
 
     fn correct(

@@ -6,6 +6,7 @@
 //! [`Innovation`] scores every candidate detection ([`Innovation::nll`]) and
 //! then updates the track ([`ukf_update`]).
 
+use crate::linalg::{cholesky, lower_inverse, solve_lower, solve_lower_transpose};
 use crate::state::Gaussian;
 use nalgebra::{SMatrix, SVector};
 
@@ -70,8 +71,10 @@ pub struct Innovation<const N: usize, const M: usize> {
     pub z_hat: SVector<f64, M>,
     /// Innovation covariance `P_zz + R`.
     pub s: SMatrix<f64, M, M>,
-    /// Inverse of `S`.
-    pub s_inv: SMatrix<f64, M, M>,
+    /// Inverse `W` of the lower Cholesky factor of `S`, so `S^-1 = W^T W`:
+    /// the Mahalanobis distance is `|W d|^2` and the update needs no inverse
+    /// of `S` itself.
+    pub s_root_inv: SMatrix<f64, M, M>,
     /// `0.5 * ln det(2 pi S)`: the normalising part of the negative log-likelihood.
     pub half_log_det: f64,
     /// State-measurement cross covariance.
@@ -87,15 +90,14 @@ impl<const N: usize, const M: usize> Innovation<N, M> {
         pxz: SMatrix<f64, N, M>,
     ) -> Option<Self> {
         let s = (s + s.transpose()) * 0.5;
-        let chol = s.cholesky()?;
+        let l = cholesky(&s)?;
         // One logarithm of the product rather than one per diagonal entry.
-        let half_log_det = chol.l().diagonal().iter().product::<f64>().ln()
+        let half_log_det = l.diagonal().iter().product::<f64>().ln()
             + 0.5 * M as f64 * (2.0 * std::f64::consts::PI).ln();
-        let s_inv = chol.inverse();
         Some(Innovation {
             z_hat,
             s,
-            s_inv,
+            s_root_inv: lower_inverse(&l),
             half_log_det,
             pxz,
         })
@@ -104,14 +106,20 @@ impl<const N: usize, const M: usize> Innovation<N, M> {
     /// Squared Mahalanobis distance of `z` from the prediction.
     #[inline]
     pub fn mahalanobis2(&self, z: &SVector<f64, M>) -> f64 {
-        let d = z - self.z_hat;
-        (d.transpose() * self.s_inv * d)[(0, 0)]
+        (self.s_root_inv * (z - self.z_hat)).norm_squared()
     }
 
     /// Negative log-likelihood `-ln N(z; z_hat, S)`.
     #[inline]
     pub fn nll(&self, z: &SVector<f64, M>) -> f64 {
-        0.5 * self.mahalanobis2(z) + self.half_log_det
+        self.nll_at(self.mahalanobis2(z))
+    }
+
+    /// The negative log-likelihood of a measurement at squared Mahalanobis
+    /// distance `m2` (when the caller needs both and computes `m2` once).
+    #[inline]
+    pub fn nll_at(&self, m2: f64) -> f64 {
+        0.5 * m2 + self.half_log_det
     }
 }
 
@@ -119,8 +127,8 @@ impl<const N: usize, const M: usize> Innovation<N, M> {
 /// has made it indefinite, retries with growing diagonal jitter.
 pub fn robust_cholesky<const N: usize>(cov: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
     let sym = (cov + cov.transpose()) * 0.5;
-    if let Some(c) = sym.cholesky() {
-        return Some(c.l());
+    if let Some(l) = cholesky(&sym) {
+        return Some(l);
     }
     let scale = (0..N)
         .map(|i| sym[(i, i)].abs())
@@ -129,12 +137,75 @@ pub fn robust_cholesky<const N: usize>(cov: &SMatrix<f64, N, N>) -> Option<SMatr
     let mut jitter = scale * 1e-10;
     for _ in 0..8 {
         let j = sym + SMatrix::<f64, N, N>::identity() * jitter;
-        if let Some(c) = j.cholesky() {
-            return Some(c.l());
+        if let Some(l) = cholesky(&j) {
+            return Some(l);
         }
         jitter *= 100.0;
     }
     None
+}
+
+/// The sigma points of a Gaussian over `K` coordinates: the mean and
+/// `mean +- gamma L e_j` for the columns of the covariance's lower Cholesky
+/// factor `L`. Computing them once lets several measurement functions (one
+/// per camera) share the factorisation and whatever the caller derives from
+/// the points.
+#[derive(Debug, Clone)]
+pub struct SigmaPoints<const K: usize> {
+    /// The mean (point 0).
+    pub mean: SVector<f64, K>,
+    /// Lower Cholesky factor `L` of the covariance.
+    pub root: SMatrix<f64, K, K>,
+    /// `gamma L`: column `j` is the offset of points `2j + 1` (+) and `2j + 2` (-).
+    pub spread: SMatrix<f64, K, K>,
+}
+
+impl<const K: usize> SigmaPoints<K> {
+    /// Number of points, `2K + 1`.
+    pub const COUNT: usize = 2 * K + 1;
+
+    /// The sigma points of `g`; `None` when its covariance has no square root.
+    pub fn new(g: &Gaussian<K>, w: &Weights) -> Option<Self> {
+        let root = robust_cholesky(&g.cov)?;
+        Some(SigmaPoints {
+            mean: g.mean,
+            root,
+            spread: root * w.gamma,
+        })
+    }
+
+    /// The sigma points of the marginal of `g` over the coordinates `idx`.
+    pub fn marginal<const N: usize>(
+        g: &Gaussian<N>,
+        idx: &[usize; K],
+        w: &Weights,
+    ) -> Option<Self> {
+        SigmaPoints::new(&marginal(g, idx), w)
+    }
+
+    /// The offset of point `i` from the mean (zero for `i = 0`).
+    #[inline]
+    pub fn offset(&self, i: usize) -> SVector<f64, K> {
+        match i {
+            0 => SVector::zeros(),
+            _ if i % 2 == 1 => self.spread.column(i / 2).into_owned(),
+            _ => -self.spread.column(i / 2 - 1),
+        }
+    }
+
+    /// Point `i`: the mean, then `+` and `-` along each column in turn.
+    #[inline]
+    pub fn point(&self, i: usize) -> SVector<f64, K> {
+        self.mean + self.offset(i)
+    }
+}
+
+/// The marginal of `g` over the coordinates `idx`.
+fn marginal<const N: usize, const K: usize>(g: &Gaussian<N>, idx: &[usize; K]) -> Gaussian<K> {
+    Gaussian {
+        mean: SVector::<f64, K>::from_fn(|i, _| g.mean[idx[i]]),
+        cov: SMatrix::<f64, K, K>::from_fn(|i, j| g.cov[(idx[i], idx[j])]),
+    }
 }
 
 /// Unscented transform of `g` through `h`, plus measurement noise `r`.
@@ -146,54 +217,52 @@ pub fn unscented_innovation<const N: usize, const M: usize, F>(
     g: &Gaussian<N>,
     w: &Weights,
     r: &SMatrix<f64, M, M>,
-    h: F,
-) -> Option<Innovation<N, M>>
-where
-    F: FnMut(&SVector<f64, N>) -> Option<SVector<f64, M>>,
-{
-    let chol = robust_cholesky(&g.cov)?;
-    unscented_with_root(g, &chol, w, r, h)
-}
-
-/// [`unscented_innovation`] with the covariance's lower Cholesky factor
-/// `chol` already computed.
-fn unscented_with_root<const N: usize, const M: usize, F>(
-    g: &Gaussian<N>,
-    chol: &SMatrix<f64, N, N>,
-    w: &Weights,
-    r: &SMatrix<f64, M, M>,
     mut h: F,
 ) -> Option<Innovation<N, M>>
 where
     F: FnMut(&SVector<f64, N>) -> Option<SVector<f64, M>>,
 {
+    let sp = SigmaPoints::new(g, w)?;
+    moments(&sp, w, r, |i| h(&sp.point(i)))
+}
+
+/// Mean, covariance (plus `r`) and cross covariance of the images of the
+/// sigma points `sp`, `image(i)` being the measurement at point `i`
+/// (`None` at any point: the measurement cannot be predicted).
+fn moments<const K: usize, const M: usize, F>(
+    sp: &SigmaPoints<K>,
+    w: &Weights,
+    r: &SMatrix<f64, M, M>,
+    mut image: F,
+) -> Option<Innovation<K, M>>
+where
+    F: FnMut(usize) -> Option<SVector<f64, M>>,
+{
     debug_assert!(
-        N <= w.dim,
-        "weights of dimension {} for a {N}-dim state",
+        K <= w.dim,
+        "weights of dimension {} for a {K}-dim state",
         w.dim
     );
-    let l = chol * w.gamma;
-    let z0 = h(&g.mean)?;
+    let z0 = image(0)?;
     // Accumulate around z0 rather than around the unknown mean: the
     // covariance is then corrected by the mean shift (a single pass).
     let mut sum_dz = SVector::<f64, M>::zeros();
     let mut pzz = SMatrix::<f64, M, M>::zeros();
-    let mut pxz = SMatrix::<f64, N, M>::zeros();
-    for j in 0..N {
-        let col = l.column(j);
-        for sign in [1.0, -1.0] {
-            let dx = col * sign;
-            let dz = h(&(g.mean + dx))? - z0;
-            sum_dz += dz;
-            pzz += dz * dz.transpose();
-            pxz += dx * dz.transpose();
-        }
+    let mut pxz = SMatrix::<f64, K, M>::zeros();
+    for j in 0..K {
+        let col = sp.spread.column(j);
+        let dz_plus = image(2 * j + 1)? - z0;
+        let dz_minus = image(2 * j + 2)? - z0;
+        sum_dz += dz_plus + dz_minus;
+        pzz += dz_plus * dz_plus.transpose() + dz_minus * dz_minus.transpose();
+        // The two points of a column have offsets +col and -col.
+        pxz += col * (dz_plus - dz_minus).transpose();
     }
     // Mean and covariances with weights wm0 for the centre, wi for the rest.
     let mean_dz = sum_dz * w.wi;
     let z_hat = z0 + mean_dz;
     // sum_i w_i (dz_i - m)(dz_i - m)^T + wc0 (0 - m)(0 - m)^T, expanded.
-    // Weights of a larger dimension than N stand for a state whose other
+    // Weights of a larger dimension than K stand for a state whose other
     // coordinates the measurement ignores (see `unscented_innovation_marginal`):
     // their sigma points map to z0 exactly and only enter through this count.
     let wsum = 2.0 * w.dim as f64 * w.wi;
@@ -206,7 +275,7 @@ where
 
 /// Unscented transform of `g` through a measurement that depends only on
 /// the coordinates `idx` of the state: exactly the full `N`-dimensional
-/// transform with the square root `chol` of the covariance taken with those
+/// transform with the square root of the covariance taken with those
 /// coordinates first, but evaluating `h` at `2K + 1` points instead of
 /// `2N + 1`. With that square root the sigma points along the other
 /// coordinates leave the measured ones unchanged, so they map to `h(mean)`;
@@ -217,15 +286,18 @@ pub fn unscented_innovation_marginal<const N: usize, const K: usize, const M: us
     idx: &[usize; K],
     w: &Weights,
     r: &SMatrix<f64, M, M>,
-    h: F,
+    mut h: F,
 ) -> Option<Innovation<N, M>>
 where
     F: FnMut(&SVector<f64, K>) -> Option<SVector<f64, M>>,
 {
-    unscented_innovation_marginal_slr(g, idx, w, r, h).map(|(inn, _)| inn)
+    let sp = SigmaPoints::marginal(g, idx, w)?;
+    unscented_innovation_marginal_slr(g, idx, &sp, w, r, |i| h(&sp.point(i))).map(|(inn, _)| inn)
 }
 
-/// [`unscented_innovation_marginal`], also returning the statistical linear
+/// [`unscented_innovation_marginal`] from the marginal's sigma points `sp`
+/// (made by [`SigmaPoints::marginal`] with the same `idx` and `w`), `image(i)`
+/// being the measurement at point `i`; also returns the statistical linear
 /// regression of the measurement on the coordinates `idx`:
 /// `J = P_zx[idx] C[idx, idx]^-1` (M x K), the best linear fit of `h` over
 /// the sigma points. It predicts how the innovation changes when the state
@@ -233,27 +305,22 @@ where
 pub fn unscented_innovation_marginal_slr<const N: usize, const K: usize, const M: usize, F>(
     g: &Gaussian<N>,
     idx: &[usize; K],
+    sp: &SigmaPoints<K>,
     w: &Weights,
     r: &SMatrix<f64, M, M>,
-    h: F,
+    image: F,
 ) -> Option<(Innovation<N, M>, SMatrix<f64, M, K>)>
 where
-    F: FnMut(&SVector<f64, K>) -> Option<SVector<f64, M>>,
+    F: FnMut(usize) -> Option<SVector<f64, M>>,
 {
-    let marginal = Gaussian {
-        mean: SVector::<f64, K>::from_fn(|i, _| g.mean[idx[i]]),
-        cov: SMatrix::<f64, K, K>::from_fn(|i, j| g.cov[(idx[i], idx[j])]),
-    };
-    let chol = robust_cholesky(&marginal.cov)?;
-    let inn = unscented_with_root(&marginal, &chol, w, r, h)?;
+    let inn = moments(sp, w, r, image)?;
     let c_xm = SMatrix::<f64, N, K>::from_fn(|i, j| g.cov[(i, idx[j])]);
     // C^-1 P_xz with the same factor: L y = P_xz, then L^T x = y.
-    let y = chol.solve_lower_triangular(&inn.pxz)?;
-    let gain = chol.tr_solve_lower_triangular(&y)?;
+    let gain = solve_lower_transpose(&sp.root, &solve_lower(&sp.root, &inn.pxz));
     let full = Innovation {
         z_hat: inn.z_hat,
         s: inn.s,
-        s_inv: inn.s_inv,
+        s_root_inv: inn.s_root_inv,
         half_log_det: inn.half_log_det,
         pxz: c_xm * gain,
     };
@@ -261,15 +328,17 @@ where
 }
 
 /// Kalman update of `g` with measurement `z` and its innovation:
-/// `K = P_xz S^-1`, `mu += K (z - z_hat)`, `P -= K S K^T`.
+/// `K = P_xz S^-1`, `mu += K (z - z_hat)`, `P -= K S K^T`, computed through
+/// `A = P_xz W^T` (`S^-1 = W^T W`): `K = A W` and `K S K^T = A A^T`, which is
+/// symmetric by construction.
 pub fn ukf_update<const N: usize, const M: usize>(
     g: &mut Gaussian<N>,
     inn: &Innovation<N, M>,
     z: &SVector<f64, M>,
 ) {
-    let k = inn.pxz * inn.s_inv;
-    g.mean += k * (z - inn.z_hat);
-    let p = g.cov - k * inn.s * k.transpose();
+    let a = inn.pxz * inn.s_root_inv.transpose();
+    g.mean += a * (inn.s_root_inv * (z - inn.z_hat));
+    let p = g.cov - a * a.transpose();
     g.cov = (p + p.transpose()) * 0.5;
 }
 
@@ -382,8 +451,10 @@ mod tests {
         let a = Matrix2::new(1.0, 2.0, -0.5, 3.0);
         let w = Weights::new(3, &UtParams::default());
         let r = Matrix2::identity();
+        let sp = SigmaPoints::marginal(&g, &[0, 2], &w).unwrap();
         let (_, j) =
-            unscented_innovation_marginal_slr(&g, &[0, 2], &w, &r, |x| Some(a * x)).unwrap();
+            unscented_innovation_marginal_slr(&g, &[0, 2], &sp, &w, &r, |i| Some(a * sp.point(i)))
+                .unwrap();
         assert!((j - a).norm() < 1e-10);
     }
 

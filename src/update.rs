@@ -5,8 +5,8 @@ use crate::associate::BoxInnovation;
 use crate::camera::Camera;
 use crate::frame::Detection;
 use crate::measurement::{BoxVector, KEYPOINT_POSITION};
-use crate::state::{Keypoint, KinVector, Track, CENTRE, SHAPE};
-use crate::ukf::{ukf_update, unscented_innovation, unscented_innovation_marginal, Weights};
+use crate::state::{Keypoint, Track, CENTRE, SHAPE};
+use crate::ukf::{ukf_update, unscented_innovation_marginal, Weights};
 use nalgebra::{Matrix2, Vector2};
 
 /// Parameters of the keypoint update.
@@ -75,13 +75,21 @@ pub fn update_keypoint(
 /// nothing ties the centre height to the half-height, and a person who falls
 /// or crouches drifts below the floor instead of shrinking. A jump is a
 /// short excursion well inside a few `std`.
+///
+/// The bottom depends on two coordinates only, so the transform runs on
+/// their marginal (5 sigma points, not 19).
 pub fn update_floor_contact(track: &mut Track, std: f64, weights: &Weights) {
     let r = nalgebra::Matrix1::new(std * std);
-    let bottom = |x: &KinVector| Some(nalgebra::Vector1::new(x[CENTRE + 2] - x[SHAPE + 2].exp()));
-    if let Some(inn) = unscented_innovation(&track.kin, weights, &r, bottom) {
+    let bottom = |x: &Vector2<f64>| Some(nalgebra::Vector1::new(x[0] - x[1].exp()));
+    if let Some(inn) = unscented_innovation_marginal(&track.kin, &BOTTOM_STATE, weights, &r, bottom)
+    {
         ukf_update(&mut track.kin, &inn, &nalgebra::Vector1::zeros());
     }
 }
+
+/// The state coordinates the ellipsoid's bottom depends on: centre height
+/// and log half-height.
+const BOTTOM_STATE: [usize; 2] = [CENTRE + 2, SHAPE + 2];
 
 #[cfg(test)]
 mod tests {
