@@ -61,15 +61,15 @@ pub struct AssocParams {
     pub box_std: [f64; 4],
 }
 
-/// A track paired with a detection, carrying the innovation that scored it.
-#[derive(Debug, Clone)]
+/// A track paired with a detection. The innovation that scored it stays in
+/// the camera's [`AssocScratch`] ([`AssocScratch::innovation`]) until the
+/// camera's next association, so it is not copied around.
+#[derive(Debug, Clone, Copy)]
 pub struct Match {
     /// Index into the track list.
     pub track: usize,
     /// Index into the candidate list.
     pub candidate: usize,
-    /// The innovation, reused by the update.
-    pub innovation: BoxInnovation,
     /// Whether the pair was scored under the shape-change mode: the update
     /// must then start from the track's state with that mode's covariance.
     pub shape_jump: bool,
@@ -84,6 +84,14 @@ pub struct AssocScratch {
     jumped: Vec<bool>,
     near: Vec<usize>,
     innovations: Vec<[Option<BoxInnovation>; 2]>,
+}
+
+impl AssocScratch {
+    /// The innovation that scored `m` in the last association through this
+    /// scratch (`None` for a match it did not produce).
+    pub fn innovation(&self, m: &Match) -> Option<&BoxInnovation> {
+        self.innovations.get(m.track)?[m.shape_jump as usize].as_ref()
+    }
 }
 
 /// Result of one camera's association.
@@ -287,12 +295,11 @@ pub fn associate(
     for (i, &a) in assignment.iter().enumerate() {
         if let Some(j) = a.filter(|&j| j < m) {
             let shape_jump = jumped[i * cols + j];
-            if let Some(inn) = innovations[i][shape_jump as usize].take() {
+            if innovations[i][shape_jump as usize].is_some() {
                 taken[j] = true;
                 matches.push(Match {
                     track: i,
                     candidate: j,
-                    innovation: inn,
                     shape_jump,
                 });
             }

@@ -69,8 +69,31 @@ impl MotionModel {
 
     /// Predicts the kinematic block one step ahead in place.
     pub fn predict_kin(&self, g: &mut Gaussian<KIN_DIM>) {
-        g.mean = self.f_kin * g.mean;
-        g.cov = self.f_kin * g.cov * self.f_kin.transpose() + self.q_kin;
+        // F is the identity but for the position-velocity coupling of each
+        // axis: apply it row- then column-wise (about 100 multiplications
+        // instead of the 1,458 of a dense 9x9 F P F^T).
+        let (f_pv, f_vv) = (
+            self.f_kin[(CENTRE, VELOCITY)],
+            self.f_kin[(VELOCITY, VELOCITY)],
+        );
+        let mut p = g.cov;
+        for axis in 0..3 {
+            let (pos, vel) = (CENTRE + axis, VELOCITY + axis);
+            g.mean[pos] += f_pv * g.mean[vel];
+            g.mean[vel] *= f_vv;
+            for j in 0..KIN_DIM {
+                p[(pos, j)] += f_pv * p[(vel, j)];
+                p[(vel, j)] *= f_vv;
+            }
+        }
+        for axis in 0..3 {
+            let (pos, vel) = (CENTRE + axis, VELOCITY + axis);
+            for i in 0..KIN_DIM {
+                p[(i, pos)] += f_pv * p[(i, vel)];
+                p[(i, vel)] *= f_vv;
+            }
+        }
+        g.cov = p + self.q_kin;
     }
 
     /// Predicts one keypoint block one step ahead in place.
@@ -140,6 +163,25 @@ mod tests {
         // Uncertainty grows, and stays symmetric.
         assert!(g.cov[(CENTRE, CENTRE)] > 0.01);
         assert!((g.cov - g.cov.transpose()).abs().max() < 1e-15);
+    }
+
+    #[test]
+    fn structured_prediction_equals_dense_transition() {
+        let n = MotionNoise {
+            velocity_decay: 1.5,
+            ..noise()
+        };
+        let m = MotionModel::new(&n, 0.25);
+        let a = KinMatrix::from_fn(|i, j| ((i * 7 + j * 3) % 5) as f64 * 0.1 - 0.2);
+        let mut g = Gaussian {
+            mean: KinVector::from_fn(|i, _| i as f64 * 0.3 - 1.0),
+            cov: a * a.transpose() + KinMatrix::identity() * 0.05,
+        };
+        let mean = m.f_kin * g.mean;
+        let cov = m.f_kin * g.cov * m.f_kin.transpose() + m.q_kin;
+        m.predict_kin(&mut g);
+        assert!((g.mean - mean).norm() < 1e-12);
+        assert!((g.cov - cov).norm() < 1e-12);
     }
 
     #[test]

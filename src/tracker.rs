@@ -2,7 +2,7 @@
 //! pipeline stages in order.
 
 use crate::associate::{
-    associate, box_innovation, candidates, AssocParams, AssocScratch, Association, Candidate,
+    associate, box_innovation, candidates, AssocParams, AssocScratch, Association, Candidate, Match,
 };
 use crate::birth::{distinct_cameras, mean_shift, one_per_camera, BirthPoint, BirthPrior};
 use crate::camera::Camera;
@@ -22,6 +22,42 @@ use rayon::prelude::*;
 /// Tracks x detections in a frame above which the cameras are associated in
 /// parallel (below it, handing work to another thread costs more than it saves).
 const PARALLEL_WORK: usize = 64;
+
+/// Matches times (4 + keypoints) above which tracks are updated in
+/// parallel.
+const PARALLEL_UPDATE_WORK: usize = 64;
+
+/// A match waiting for its track's update.
+struct PendingUpdate<'a> {
+    camera: usize,
+    candidate: &'a Candidate<'a>,
+    assigned: Match,
+}
+
+/// Indices of pending updates grouped by track, each group in the order
+/// the updates were filed: track `t`'s are `order[start[t]..start[t + 1]]`.
+struct ByTrack {
+    start: Vec<usize>,
+    order: Vec<usize>,
+}
+
+/// Counting sort of `pending` by track (stable).
+fn group_by_track(pending: &[PendingUpdate], tracks: usize) -> ByTrack {
+    let mut start = vec![0; tracks + 1];
+    for u in pending {
+        start[u.assigned.track + 1] += 1;
+    }
+    for t in 0..tracks {
+        start[t + 1] += start[t];
+    }
+    let mut next = start.clone();
+    let mut order = vec![0; pending.len()];
+    for (i, u) in pending.iter().enumerate() {
+        order[next[u.assigned.track]] = i;
+        next[u.assigned.track] += 1;
+    }
+    ByTrack { start, order }
+}
 
 /// Counters of everything the run did not treat as an error.
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
@@ -157,21 +193,27 @@ impl Tracker {
 
     /// Associates every camera that is on and updates the matched tracks;
     /// returns which tracks were detected and the unassigned detections.
-    fn associate_and_update(
+    fn associate_and_update<'a>(
         &mut self,
-        views: &[Option<Vec<Candidate>>],
+        views: &'a [Option<Vec<Candidate<'a>>>],
     ) -> (Vec<bool>, Vec<BirthPoint>) {
-        let mut detected = vec![false; self.tracks.len()];
+        let n = self.tracks.len();
+        let mut detected = vec![false; n];
         let mut births = Vec::new();
+        let mut pending = Vec::new();
         // The buffers are taken out of `self` while `self` is borrowed.
         let mut scratch = std::mem::take(&mut self.scratch);
         scratch.resize_with(views.len(), AssocScratch::default);
         if self.params.sequential_cameras {
-            for (c, (view, scratch)) in views.iter().zip(&mut scratch).enumerate() {
+            for (c, view) in views.iter().enumerate() {
                 if let Some(cands) = view {
                     let sigmas = self.box_sigma_points();
-                    let assoc = self.associate(&sigmas, c, cands, scratch);
-                    self.correct(c, cands, assoc, &mut detected, &mut births);
+                    let assoc = self.associate(&sigmas, c, cands, &mut scratch[c]);
+                    self.collect(c, cands, assoc, &mut pending, &mut detected, &mut births);
+                    // Each camera was scored against the state the cameras
+                    // before it left: its innovations are current.
+                    self.apply_updates(&pending, &scratch, true);
+                    pending.clear();
                 }
             }
             self.scratch = scratch;
@@ -203,12 +245,13 @@ impl Tracker {
                 .map(one)
                 .collect()
         };
-        self.scratch = scratch;
         for (c, (view, assoc)) in views.iter().zip(assocs).enumerate() {
             if let (Some(cands), Some(assoc)) = (view, assoc) {
-                self.correct(c, cands, assoc, &mut detected, &mut births);
+                self.collect(c, cands, assoc, &mut pending, &mut detected, &mut births);
             }
         }
+        self.apply_updates(&pending, &scratch, false);
+        self.scratch = scratch;
         (detected, births)
     }
 
@@ -296,37 +339,26 @@ impl Tracker {
             .collect()
     }
 
-    fn correct(
+    /// Files camera `c`'s matches under their tracks and its unmatched
+    /// candidates as birth points.
+    fn collect<'a>(
         &mut self,
         c: usize,
-        cands: &[Candidate],
+        cands: &'a [Candidate<'a>],
         assoc: Association,
+        pending: &mut Vec<PendingUpdate<'a>>,
         detected: &mut [bool],
         births: &mut Vec<BirthPoint>,
     ) {
-        let camera = &self.cameras[c];
-        for m in &assoc.matches {
-            let track = &mut self.tracks[m.track];
-            let cand = &cands[m.candidate];
-            // An innovation computed before another camera updated this
-            // track is stale: predict the box again from the current state.
-            if m.shape_jump {
-                track.kin = shape_jump(&track.kin, self.assoc.shape_jump_std);
-            }
-            if detected[m.track] {
-                if let Some(inn) =
-                    box_innovation(&track.kin, camera, &self.kin_weights, &self.assoc)
-                {
-                    update_box(track, &inn, &cand.z);
-                }
-            } else {
-                update_box(track, &m.innovation, &cand.z);
-            }
-            self.stats.keypoints_gated +=
-                update_keypoints(track, camera, cand.det, &self.kp_weights, &self.keypoint);
-            detected[m.track] = true;
-        }
         self.stats.associated += assoc.matches.len();
+        for m in assoc.matches {
+            detected[m.track] = true;
+            pending.push(PendingUpdate {
+                camera: c,
+                candidate: &cands[m.candidate],
+                assigned: m,
+            });
+        }
         let min = self.params.birth_min_score;
         births.extend(
             assoc
@@ -339,6 +371,65 @@ impl Tracker {
                     candidate: j,
                 }),
         );
+    }
+
+    /// Updates every track from its pending matches (in camera order), whose
+    /// innovations are in `scratch`. With `current` false only a track's
+    /// first match was scored against its current state; the later ones were
+    /// scored against the prediction, which the earlier cameras' updates have
+    /// changed, so their box is predicted again. Tracks do not interact here,
+    /// so they are updated in parallel when there is enough work.
+    fn apply_updates(
+        &mut self,
+        pending: &[PendingUpdate],
+        scratch: &[AssocScratch],
+        current: bool,
+    ) {
+        let Tracker {
+            tracks,
+            cameras,
+            kin_weights,
+            kp_weights,
+            assoc,
+            keypoint,
+            stats,
+            ..
+        } = self;
+        let by_track = group_by_track(pending, tracks.len());
+        let one = |(t, track): (usize, &mut Track)| -> usize {
+            let mut gated = 0;
+            for (k, &u) in by_track.order[by_track.start[t]..by_track.start[t + 1]]
+                .iter()
+                .enumerate()
+            {
+                let u = &pending[u];
+                let camera = &cameras[u.camera];
+                let m = &u.assigned;
+                if m.shape_jump {
+                    track.kin = shape_jump(&track.kin, assoc.shape_jump_std);
+                }
+                let scored = scratch[u.camera].innovation(m);
+                match scored {
+                    Some(inn) if current || k == 0 => update_box(track, inn, &u.candidate.z),
+                    _ => {
+                        if let Some(inn) = box_innovation(&track.kin, camera, kin_weights, assoc) {
+                            update_box(track, &inn, &u.candidate.z);
+                        }
+                    }
+                }
+                gated += update_keypoints(track, camera, u.candidate.det, kp_weights, keypoint);
+            }
+            gated
+        };
+        // A box update is a few microseconds, a keypoint update a fraction
+        // of one: count both against the hand-off's cost.
+        let keypoints = tracks.first().map_or(0, |t| t.keypoints.len());
+        let work = pending.len() * (4 + keypoints);
+        stats.keypoints_gated += if work >= PARALLEL_UPDATE_WORK {
+            tracks.par_iter_mut().enumerate().map(one).sum::<usize>()
+        } else {
+            tracks.iter_mut().enumerate().map(one).sum::<usize>()
+        };
     }
 
     fn mark_missed(&mut self, detected: &[bool], any_camera_on: bool) {
