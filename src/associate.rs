@@ -84,6 +84,7 @@ pub struct AssocScratch {
     jumped: Vec<bool>,
     near: Vec<usize>,
     innovations: Vec<[Option<BoxInnovation>; 2]>,
+    mean_boxes: Vec<Option<(BoxVector, f64)>>,
 }
 
 impl AssocScratch {
@@ -126,31 +127,28 @@ pub fn box_innovation(
     p: &AssocParams,
 ) -> Option<BoxInnovation> {
     let sigma = BoxSigmaPoints::new(kin, weights)?;
-    box_prediction(kin, &sigma, camera, weights, p).map(|(inn, _)| inn)
+    let z0 = sigma.project(camera, 0)?;
+    box_prediction(kin, &sigma, &z0, camera, weights, p).map(|(inn, _)| inn)
 }
 
-/// [`box_innovation`] from the track's box sigma points, with the box's
-/// regression Jacobian on [`BOX_STATE`].
+/// [`box_innovation`] from the track's box sigma points and the box `z0` of
+/// their mean, with the box's regression Jacobian on [`BOX_STATE`].
 fn box_prediction(
     kin: &Gaussian<KIN_DIM>,
     sigma: &BoxSigmaPoints,
+    z0: &BoxVector,
     camera: &Camera,
     weights: &Weights,
     p: &AssocParams,
 ) -> Option<(BoxInnovation, Matrix4x6<f64>)> {
-    let z0 = sigma.project(camera, 0)?;
-    if !box_overlaps_image(&z0, camera) {
+    if !box_overlaps_image(z0, camera) {
         return None;
     }
-    let r = box_noise(&z0, p);
-    let image = |i| {
-        if i == 0 {
-            Some(z0)
-        } else {
-            sigma.project(camera, i)
-        }
-    };
-    unscented_innovation_marginal_slr(kin, &BOX_STATE, &sigma.points, weights, &r, image)
+    let r = box_noise(z0, p);
+    let boxes = sigma.project_all(camera, z0)?;
+    unscented_innovation_marginal_slr(kin, &BOX_STATE, &sigma.points, weights, &r, |i| {
+        Some(boxes[i])
+    })
 }
 
 /// The innovation under the shape-change mode, from the normal one: the
@@ -217,7 +215,6 @@ pub fn associate(
     scratch: &mut AssocScratch,
 ) -> Association {
     let (n, m) = (tracks.len(), candidates.len());
-    let pd = detection_probabilities(tracks, camera, p);
     let cols = m + n;
     let AssocScratch {
         solver,
@@ -225,7 +222,17 @@ pub fn associate(
         jumped,
         near,
         innovations,
+        mean_boxes,
     } = scratch;
+    mean_boxes.clear();
+    mean_boxes.extend(tracks.iter().zip(sigmas).map(|(t, sigma)| {
+        let z0 = match sigma {
+            Some(sigma) => sigma.project(camera, 0),
+            None => project_box(camera, &t.kin.mean),
+        };
+        z0.map(|z| (z, camera.depth(&t.kin.centre())))
+    }));
+    let pd = detection_probabilities(mean_boxes, p);
     cost.clear();
     cost.resize(n * cols, f64::INFINITY);
     jumped.clear();
@@ -244,9 +251,9 @@ pub fn associate(
         }));
         // The unscented transform is the expensive part: skip it for tracks
         // that no detection of this camera passes the ground gate for.
-        let pred = match &sigmas[i] {
-            Some(sigma) if !near.is_empty() => {
-                box_prediction(&track.kin, sigma, camera, weights, p)
+        let pred = match (&sigmas[i], &mean_boxes[i]) {
+            (Some(sigma), Some((z0, _))) if !near.is_empty() => {
+                box_prediction(&track.kin, sigma, z0, camera, weights, p)
             }
             _ => None,
         };
@@ -313,19 +320,14 @@ fn logit(p: f64) -> f64 {
     (p / (1.0 - p)).ln()
 }
 
-/// Detection probability of each track in `camera`: nominal, reduced by the
+/// Detection probability of each track in a camera: nominal, reduced by the
 /// share of its predicted box covered by the box of a nearer track.
-pub fn detection_probabilities(tracks: &[Track], camera: &Camera, p: &AssocParams) -> Vec<f64> {
+/// `boxes[i]` is track `i`'s predicted box in the camera and its depth
+/// (`None`: not in front of the camera).
+pub fn detection_probabilities(boxes: &[Option<(BoxVector, f64)>], p: &AssocParams) -> Vec<f64> {
     if !p.occlusion {
-        return vec![p.p_detect; tracks.len()];
+        return vec![p.p_detect; boxes.len()];
     }
-    let boxes: Vec<Option<(BoxVector, f64)>> = tracks
-        .iter()
-        .map(|t| {
-            let depth = camera.depth(&t.kin.centre());
-            project_box(camera, &t.kin.mean).map(|b| (b, depth))
-        })
-        .collect();
     boxes
         .iter()
         .map(|bi| {

@@ -42,9 +42,23 @@ pub fn project_ellipsoid(
     centre: &Vector3<f64>,
     axes: &Vector3<f64>,
 ) -> Option<BoxVector> {
-    // The projection is affine in the point before the division, so project
-    // the centre and the three axis offsets once and combine.
-    let hc = camera.project_h(centre);
+    ellipsoid_box(camera, &camera.project_h(centre), axes)
+}
+
+/// [`project_ellipsoid`] from the centre's homogeneous image `hc`.
+#[inline]
+fn ellipsoid_box(camera: &Camera, hc: &Vector3<f64>, axes: &Vector3<f64>) -> Option<BoxVector> {
+    let [l, t, w, h] = ellipsoid_extent(camera, hc, axes)?;
+    Some(Vector4::new(l, t, w.ln(), h.ln()))
+}
+
+/// `[left, top, width, height]` of the ellipsoid's box, sizes not yet in
+/// logs; `None` when an extreme point is behind the camera or the box is
+/// empty.
+#[inline]
+fn ellipsoid_extent(camera: &Camera, hc: &Vector3<f64>, axes: &Vector3<f64>) -> Option<[f64; 4]> {
+    // The projection is affine in the point before the division, so the
+    // extreme points' images are the centre's plus or minus the axes'.
     let m = camera.p.fixed_view::<3, 3>(0, 0);
     let (mut umin, mut umax, mut vmin, mut vmax) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     for axis in 0..3 {
@@ -73,7 +87,7 @@ pub fn project_ellipsoid(
         }
     }
     let (w, h) = (umax - umin, vmax - vmin);
-    (w > 0.0 && h > 0.0).then(|| Vector4::new(umin, vmin, w.ln(), h.ln()))
+    (w > 0.0 && h > 0.0).then_some([umin, vmin, w, h])
 }
 
 /// Number of sigma points of the box state.
@@ -90,8 +104,6 @@ pub const BOX_SIGMA_COUNT: usize = SigmaPoints::<6>::COUNT;
 pub struct BoxSigmaPoints {
     /// The sigma points in the log-shape coordinates of the state.
     pub points: SigmaPoints<6>,
-    /// Centre of each point's ellipsoid.
-    pub centres: [Vector3<f64>; BOX_SIGMA_COUNT],
     /// Half-axes of each point's ellipsoid.
     pub axes: [Vector3<f64>; BOX_SIGMA_COUNT],
 }
@@ -102,7 +114,6 @@ impl BoxSigmaPoints {
     pub fn new(kin: &Gaussian<KIN_DIM>, w: &Weights) -> Option<Self> {
         let points = SigmaPoints::marginal(kin, &BOX_STATE, w)?;
         let mean_axes = points.mean.fixed_rows::<3>(3).map(f64::exp);
-        let centres = std::array::from_fn(|i| points.point(i).fixed_rows::<3>(0).into_owned());
         let mut axes = [mean_axes; BOX_SIGMA_COUNT];
         for j in 0..6 {
             for a in 0..3 {
@@ -117,17 +128,46 @@ impl BoxSigmaPoints {
                 }
             }
         }
-        Some(BoxSigmaPoints {
-            points,
-            centres,
-            axes,
-        })
+        Some(BoxSigmaPoints { points, axes })
+    }
+
+    /// Centre of point `i`'s ellipsoid.
+    #[inline]
+    pub fn centre(&self, i: usize) -> Vector3<f64> {
+        self.points.point(i).fixed_rows::<3>(0).into_owned()
     }
 
     /// The box of point `i` in `camera`.
     #[inline]
     pub fn project(&self, camera: &Camera, i: usize) -> Option<BoxVector> {
-        project_ellipsoid(camera, &self.centres[i], &self.axes[i])
+        project_ellipsoid(camera, &self.centre(i), &self.axes[i])
+    }
+
+    /// The boxes of all points in `camera` (`None` when any is undefined),
+    /// given the mean's box `z0`. The factor is lower triangular, so the
+    /// points of the last three columns share the mean's centre, and the
+    /// others' centres are the mean's plus or minus a column: their images
+    /// are combined from four projections, not thirteen.
+    pub fn project_all(
+        &self,
+        camera: &Camera,
+        z0: &BoxVector,
+    ) -> Option<[BoxVector; BOX_SIGMA_COUNT]> {
+        let hc0 = camera.project_h(&self.centre(0));
+        let m = camera.p.fixed_view::<3, 3>(0, 0);
+        let mut out = [*z0; BOX_SIGMA_COUNT];
+        for j in 0..6 {
+            let (plus, minus) = (2 * j + 1, 2 * j + 2);
+            if j < 3 {
+                let dh = m * self.points.spread.fixed_view::<3, 1>(0, j);
+                out[plus] = ellipsoid_box(camera, &(hc0 + dh), &self.axes[plus])?;
+                out[minus] = ellipsoid_box(camera, &(hc0 - dh), &self.axes[minus])?;
+            } else {
+                out[plus] = ellipsoid_box(camera, &hc0, &self.axes[plus])?;
+                out[minus] = ellipsoid_box(camera, &hc0, &self.axes[minus])?;
+            }
+        }
+        Some(out)
     }
 }
 
@@ -195,10 +235,12 @@ mod tests {
         kin.cov[(SHAPE + 2, SHAPE + 1)] = -0.003;
         let w = Weights::new(KIN_DIM, &crate::ukf::UtParams::default());
         let sp = BoxSigmaPoints::new(&kin, &w).unwrap();
-        for i in 0..BOX_SIGMA_COUNT {
+        let all = sp.project_all(&cam, &sp.project(&cam, 0).unwrap()).unwrap();
+        for (i, combined) in all.iter().enumerate() {
             let direct = project_box_of(&cam, &sp.points.point(i)).unwrap();
             let shared = sp.project(&cam, i).unwrap();
             assert!((direct - shared).norm() < 1e-9, "point {i}");
+            assert!((direct - combined).norm() < 1e-9, "point {i}");
         }
     }
 

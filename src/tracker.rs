@@ -19,13 +19,16 @@ use crate::update::{update_box, update_floor_contact, update_keypoints, Keypoint
 use nalgebra::Vector2;
 use rayon::prelude::*;
 
-/// Tracks x detections in a frame above which the cameras are associated in
-/// parallel (below it, handing work to another thread costs more than it saves).
-const PARALLEL_WORK: usize = 64;
+/// Work, in box unscented transforms (about 2 us each), below which a stage
+/// stays on the calling thread: waking rayon's workers for a frame costs
+/// tens of microseconds on a shared 2-core machine. CMC1 (3 people, 4
+/// cameras) ran at 44-48 k frames/s on one thread but 31-47 k when its
+/// frames with 4 tracks went parallel; CMC2 (10 people) gains from both
+/// stages in parallel.
+const PARALLEL_TRANSFORMS: usize = 24;
 
-/// Matches times (4 + keypoints) above which tracks are updated in
-/// parallel.
-const PARALLEL_UPDATE_WORK: usize = 64;
+/// Keypoint updates that cost about one box transform.
+const KEYPOINTS_PER_TRANSFORM: usize = 8;
 
 /// A match waiting for its track's update.
 struct PendingUpdate<'a> {
@@ -221,8 +224,7 @@ impl Tracker {
         }
         // The cameras' assignments are independent: spread them over the
         // cores when there is enough work to pay for the hand-off.
-        let work: usize =
-            views.iter().flatten().map(|v| v.len()).sum::<usize>() * self.tracks.len();
+        let work = views.iter().flatten().count() * self.tracks.len();
         // Every camera scores a track from the same prediction: its sigma
         // points are computed once here, not once per camera.
         let sigmas = self.box_sigma_points();
@@ -230,7 +232,7 @@ impl Tracker {
             v.as_ref()
                 .map(|cands| self.associate(&sigmas, c, cands, scratch))
         };
-        let assocs: Vec<_> = if work >= PARALLEL_WORK {
+        let assocs: Vec<_> = if work >= PARALLEL_TRANSFORMS {
             views
                 .par_iter()
                 .zip(&mut scratch)
@@ -421,11 +423,13 @@ impl Tracker {
             }
             gated
         };
-        // A box update is a few microseconds, a keypoint update a fraction
-        // of one: count both against the hand-off's cost.
+        // Every match but a track's first predicts its box again, and every
+        // match updates the keypoints.
         let keypoints = tracks.first().map_or(0, |t| t.keypoints.len());
-        let work = pending.len() * (4 + keypoints);
-        stats.keypoints_gated += if work >= PARALLEL_UPDATE_WORK {
+        let matched = by_track.start.windows(2).filter(|w| w[1] > w[0]).count();
+        let again = if current { 0 } else { pending.len() - matched };
+        let work = again + pending.len() * keypoints / KEYPOINTS_PER_TRANSFORM;
+        stats.keypoints_gated += if work >= PARALLEL_TRANSFORMS {
             tracks.par_iter_mut().enumerate().map(one).sum::<usize>()
         } else {
             tracks.iter_mut().enumerate().map(one).sum::<usize>()

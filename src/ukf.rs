@@ -338,8 +338,19 @@ pub fn ukf_update<const N: usize, const M: usize>(
 ) {
     let a = inn.pxz * inn.s_root_inv.transpose();
     g.mean += a * (inn.s_root_inv * (z - inn.z_hat));
-    let p = g.cov - a * a.transpose();
-    g.cov = (p + p.transpose()) * 0.5;
+    // P - A A^T on the lower triangle only, then mirrored: the result is
+    // symmetric whatever rounding did to the upper triangle before.
+    for j in 0..N {
+        for i in j..N {
+            let mut d = 0.0;
+            for k in 0..M {
+                d += a[(i, k)] * a[(j, k)];
+            }
+            let v = g.cov[(i, j)] - d;
+            g.cov[(i, j)] = v;
+            g.cov[(j, i)] = v;
+        }
+    }
 }
 
 #[cfg(test)]
