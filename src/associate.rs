@@ -328,6 +328,11 @@ pub fn detection_probabilities(boxes: &[Option<(BoxVector, f64)>], p: &AssocPara
     if !p.occlusion {
         return vec![p.p_detect; boxes.len()];
     }
+    // Corners once per track, not once per pair (two exponentials each).
+    let boxes: Vec<Option<([f64; 4], f64)>> = boxes
+        .iter()
+        .map(|b| b.as_ref().map(|(z, depth)| (corners(z), *depth)))
+        .collect();
     boxes
         .iter()
         .map(|bi| {
@@ -338,22 +343,26 @@ pub fn detection_probabilities(boxes: &[Option<(BoxVector, f64)>], p: &AssocPara
                 .iter()
                 .flatten()
                 .filter(|(_, dk)| *dk < *di)
-                .map(|(bk, _)| covered_fraction(bi, bk))
+                .map(|(bk, _)| covered_share(bi, bk))
                 .fold(0.0, f64::max);
             (p.p_detect * (1.0 - covered)).max(p.p_detect_min)
         })
         .collect()
 }
 
-/// Share of box `a`'s area inside box `b` (both `[l, t, ln w, ln h]`).
-fn covered_fraction(a: &BoxVector, b: &BoxVector) -> f64 {
-    let (aw, ah, bw, bh) = (a[2].exp(), a[3].exp(), b[2].exp(), b[3].exp());
-    let iw = (a[0] + aw).min(b[0] + bw) - a[0].max(b[0]);
-    let ih = (a[1] + ah).min(b[1] + bh) - a[1].max(b[1]);
+/// `[left, top, right, bottom]` of a `[l, t, ln w, ln h]` box.
+fn corners(b: &BoxVector) -> [f64; 4] {
+    [b[0], b[1], b[0] + b[2].exp(), b[1] + b[3].exp()]
+}
+
+/// Share of box `a`'s area inside box `b`, both given by their corners.
+fn covered_share(a: &[f64; 4], b: &[f64; 4]) -> f64 {
+    let iw = a[2].min(b[2]) - a[0].max(b[0]);
+    let ih = a[3].min(b[3]) - a[1].max(b[1]);
     if iw <= 0.0 || ih <= 0.0 {
         return 0.0;
     }
-    iw * ih / (aw * ah)
+    iw * ih / ((a[2] - a[0]) * (a[3] - a[1]))
 }
 
 /// Worst-direction std of the floor point of `det`'s bottom centre: the box

@@ -1,11 +1,22 @@
 //! Lifecycle: which tracks are missed, deleted, or duplicates of others.
 
 use crate::state::Track;
+use nalgebra::Vector3;
 
 /// Axis-aligned 3D IoU of the boxes `centre +- half` of two tracks.
 pub fn iou_3d(a: &Track, b: &Track) -> f64 {
-    let (ca, ha) = (a.kin.centre(), a.kin.half_axes());
-    let (cb, hb) = (b.kin.centre(), b.kin.half_axes());
+    iou_of(&extent(a), &extent(b))
+}
+
+/// A track's box: centre and half-axes.
+type Extent = (Vector3<f64>, Vector3<f64>);
+
+fn extent(t: &Track) -> Extent {
+    (t.kin.centre(), t.kin.half_axes())
+}
+
+/// IoU of two boxes given as centre and half-axes.
+fn iou_of((ca, ha): &Extent, (cb, hb): &Extent) -> f64 {
     let mut inter = 1.0;
     for k in 0..3 {
         let lo = (ca[k] - ha[k]).max(cb[k] - hb[k]);
@@ -15,7 +26,7 @@ pub fn iou_3d(a: &Track, b: &Track) -> f64 {
         }
         inter *= hi - lo;
     }
-    let vol = |h: nalgebra::Vector3<f64>| 8.0 * h.x * h.y * h.z;
+    let vol = |h: &Vector3<f64>| 8.0 * h.x * h.y * h.z;
     inter / (vol(ha) + vol(hb) - inter)
 }
 
@@ -47,6 +58,8 @@ pub fn shared_keypoint_distance(a: &Track, b: &Track, min_shared: usize) -> Opti
 pub fn remove_duplicates(tracks: &mut Vec<Track>, iou: f64, keypoint_distance: f64) {
     let n = tracks.len();
     let mut dead = vec![false; n];
+    // The half-axes are exponentials of the state: once per track, not per pair.
+    let extents: Vec<Extent> = tracks.iter().map(extent).collect();
     for i in 0..n {
         for j in (i + 1)..n {
             if dead[i] || dead[j] {
@@ -55,7 +68,7 @@ pub fn remove_duplicates(tracks: &mut Vec<Track>, iou: f64, keypoint_distance: f
             let (a, b) = (&tracks[i], &tracks[j]);
             let same_skeleton =
                 || shared_keypoint_distance(a, b, 5).is_some_and(|d| d < keypoint_distance);
-            if iou_3d(a, b) <= iou && !same_skeleton() {
+            if iou_of(&extents[i], &extents[j]) <= iou && !same_skeleton() {
                 continue;
             }
             let older_i = (tracks[i].born, tracks[i].id) <= (tracks[j].born, tracks[j].id);
