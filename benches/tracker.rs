@@ -66,12 +66,13 @@ fn load(config: &Path) -> track::Result<Sequence> {
     })
 }
 
-/// Runs a fresh tracker over all frames; returns the number of estimates so
-/// the work cannot be optimised away.
-fn run(seq: &Sequence) -> usize {
+/// Runs a fresh tracker over all frames inside a frame-loop pool, as `track
+/// run` does; returns the number of estimates so the work cannot be
+/// optimised away.
+fn run(seq: &Sequence, pool: &rayon::ThreadPool) -> usize {
     let cfg = &seq.cfg;
     let mut tracker = Tracker::from_config(cfg, seq.cameras.clone());
-    seq.frames.iter().map(|f| tracker.step(f).len()).sum()
+    pool.install(|| seq.frames.iter().map(|f| tracker.step(f).len()).sum())
 }
 
 /// The configs to run, in order; Shelf only once its config exists.
@@ -93,6 +94,7 @@ fn sequences(c: &mut Criterion) {
         );
         return;
     }
+    let pool = track::tracker::frame_loop_pool().expect("thread pool");
     let mut group = c.benchmark_group("sequence");
     // A whole sequence takes milliseconds to tens of milliseconds: ten
     // samples are plenty and keep the shared machine free.
@@ -107,7 +109,7 @@ fn sequences(c: &mut Criterion) {
                 continue;
             }
         };
-        let outputs = run(&seq);
+        let outputs = run(&seq, &pool);
         println!(
             "{}: {} frames, {} cameras, {} track-frames output",
             seq.name,
@@ -117,7 +119,7 @@ fn sequences(c: &mut Criterion) {
         );
         group.throughput(Throughput::Elements(seq.frames.len() as u64));
         group.bench_with_input(BenchmarkId::from_parameter(&seq.name), &seq, |b, seq| {
-            b.iter(|| black_box(run(seq)))
+            b.iter(|| black_box(run(seq, &pool)))
         });
     }
     group.finish();

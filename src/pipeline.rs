@@ -169,6 +169,20 @@ pub fn check_keypoints(
 pub fn track_frames(
     cfg: &Config,
     cameras: Vec<Camera>,
+    frames: impl Iterator<Item = Result<Frame>> + Send,
+    source: &Path,
+    opts: &RunOptions,
+    each: impl FnMut(i64, &[TrackEstimate]) + Send,
+) -> Result<RunSummary> {
+    // The whole loop runs on the pool's threads (see `frame_loop_pool`).
+    let pool = crate::tracker::frame_loop_pool()?;
+    pool.install(|| track_frames_here(cfg, cameras, frames, source, opts, each))
+}
+
+/// [`track_frames`] on the calling thread.
+fn track_frames_here(
+    cfg: &Config,
+    cameras: Vec<Camera>,
     frames: impl Iterator<Item = Result<Frame>>,
     source: &Path,
     opts: &RunOptions,

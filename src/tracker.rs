@@ -19,13 +19,40 @@ use crate::update::{update_box, update_floor_contact, update_keypoints, Keypoint
 use nalgebra::Vector2;
 use rayon::prelude::*;
 
-/// Work, in box unscented transforms (about 2 us each), below which a stage
-/// stays on the calling thread: waking rayon's workers for a frame costs
+/// Work, in box unscented transforms (about 1 us each), from which a stage
+/// runs in parallel when `step` is called from outside any rayon pool: then
+/// every parallel stage puts the calling thread to sleep and wakes it again,
 /// tens of microseconds on a shared 2-core machine. CMC1 (3 people, 4
 /// cameras) ran at 44-48 k frames/s on one thread but 31-47 k when its
-/// frames with 4 tracks went parallel; CMC2 (10 people) gains from both
-/// stages in parallel.
+/// frames with 4 tracks went parallel.
 const PARALLEL_TRANSFORMS: usize = 24;
+
+/// The same threshold when `step` runs on a rayon worker (see
+/// [`frame_loop_pool`]): handing work to the other workers is a work steal.
+/// CMC2 (10 people, 40 transforms a frame): 9.4-11.3 k frames/s at 24 and
+/// 12.5-13.9 k at 6, inside a pool. CMC1 (12-16 a frame) gains nothing from
+/// going parallel even there: 38 k at 16 against 44 k on one thread.
+const PARALLEL_TRANSFORMS_IN_POOL: usize = 20;
+
+/// The parallel threshold for the calling thread.
+fn parallel_from() -> usize {
+    if rayon::current_thread_index().is_some() {
+        PARALLEL_TRANSFORMS_IN_POOL
+    } else {
+        PARALLEL_TRANSFORMS
+    }
+}
+
+/// A thread pool to run a whole frame loop in (`pool.install(|| ...)`): the
+/// tracker's parallel stages then hand work to the pool's other workers by
+/// work stealing instead of waking a sleeping caller twice per stage. Its
+/// size is rayon's default (`RAYON_NUM_THREADS`, else the number of cores).
+pub fn frame_loop_pool() -> crate::Result<rayon::ThreadPool> {
+    rayon::ThreadPoolBuilder::new()
+        .thread_name(|i| format!("track-{i}"))
+        .build()
+        .map_err(|e| crate::Error::Internal(format!("cannot start the tracker's threads: {e}")))
+}
 
 /// Keypoint updates that cost about one box transform.
 const KEYPOINTS_PER_TRANSFORM: usize = 8;
@@ -232,7 +259,7 @@ impl Tracker {
             v.as_ref()
                 .map(|cands| self.associate(&sigmas, c, cands, scratch))
         };
-        let assocs: Vec<_> = if work >= PARALLEL_TRANSFORMS {
+        let assocs: Vec<_> = if work >= parallel_from() {
             views
                 .par_iter()
                 .zip(&mut scratch)
@@ -429,7 +456,7 @@ impl Tracker {
         let matched = by_track.start.windows(2).filter(|w| w[1] > w[0]).count();
         let again = if current { 0 } else { pending.len() - matched };
         let work = again + pending.len() * keypoints / KEYPOINTS_PER_TRANSFORM;
-        stats.keypoints_gated += if work >= PARALLEL_TRANSFORMS {
+        stats.keypoints_gated += if work >= parallel_from() {
             tracks.par_iter_mut().enumerate().map(one).sum::<usize>()
         } else {
             tracks.iter_mut().enumerate().map(one).sum::<usize>()
