@@ -48,15 +48,6 @@ pub fn project_ellipsoid(
 /// [`project_ellipsoid`] from the centre's homogeneous image `hc`.
 #[inline]
 fn ellipsoid_box(camera: &Camera, hc: &Vector3<f64>, axes: &Vector3<f64>) -> Option<BoxVector> {
-    let [l, t, w, h] = ellipsoid_extent(camera, hc, axes)?;
-    Some(Vector4::new(l, t, w.ln(), h.ln()))
-}
-
-/// `[left, top, width, height]` of the ellipsoid's box, sizes not yet in
-/// logs; `None` when an extreme point is behind the camera or the box is
-/// empty.
-#[inline]
-fn ellipsoid_extent(camera: &Camera, hc: &Vector3<f64>, axes: &Vector3<f64>) -> Option<[f64; 4]> {
     // The projection is affine in the point before the division, so the
     // extreme points' images are the centre's plus or minus the axes'.
     let m = camera.p.fixed_view::<3, 3>(0, 0);
@@ -87,7 +78,7 @@ fn ellipsoid_extent(camera: &Camera, hc: &Vector3<f64>, axes: &Vector3<f64>) -> 
         }
     }
     let (w, h) = (umax - umin, vmax - vmin);
-    (w > 0.0 && h > 0.0).then_some([umin, vmin, w, h])
+    (w > 0.0 && h > 0.0).then(|| Vector4::new(umin, vmin, w.ln(), h.ln()))
 }
 
 /// Number of sigma points of the box state.
@@ -144,10 +135,10 @@ impl BoxSigmaPoints {
     }
 
     /// The boxes of all points in `camera` (`None` when any is undefined),
-    /// given the mean's box `z0`. The factor is lower triangular, so the
-    /// points of the last three columns share the mean's centre, and the
-    /// others' centres are the mean's plus or minus a column: their images
-    /// are combined from four projections, not thirteen.
+    /// given the mean's box `z0`. A point's centre is the mean's plus or
+    /// minus a column of the factor, so its homogeneous image is the mean's
+    /// plus or minus that column's (zero for the last three columns: the
+    /// factor is lower triangular).
     pub fn project_all(
         &self,
         camera: &Camera,
@@ -158,14 +149,9 @@ impl BoxSigmaPoints {
         let mut out = [*z0; BOX_SIGMA_COUNT];
         for j in 0..6 {
             let (plus, minus) = (2 * j + 1, 2 * j + 2);
-            if j < 3 {
-                let dh = m * self.points.spread.fixed_view::<3, 1>(0, j);
-                out[plus] = ellipsoid_box(camera, &(hc0 + dh), &self.axes[plus])?;
-                out[minus] = ellipsoid_box(camera, &(hc0 - dh), &self.axes[minus])?;
-            } else {
-                out[plus] = ellipsoid_box(camera, &hc0, &self.axes[plus])?;
-                out[minus] = ellipsoid_box(camera, &hc0, &self.axes[minus])?;
-            }
+            let dh = m * self.points.spread.fixed_view::<3, 1>(0, j);
+            out[plus] = ellipsoid_box(camera, &(hc0 + dh), &self.axes[plus])?;
+            out[minus] = ellipsoid_box(camera, &(hc0 - dh), &self.axes[minus])?;
         }
         Some(out)
     }

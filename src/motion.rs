@@ -28,7 +28,11 @@ pub struct MotionNoise {
 /// Precomputed transition and noise for one time step `dt`.
 #[derive(Debug, Clone)]
 pub struct MotionModel {
-    f_kin: KinMatrix,
+    /// Position-from-velocity coefficient of each centre axis (`dt`, or less
+    /// with velocity decay).
+    f_pv: f64,
+    /// Velocity persistence of each centre axis (1, or less with decay).
+    f_vv: f64,
     q_kin: KinMatrix,
     f_kp: KpMatrix,
     q_kp: KpMatrix,
@@ -37,7 +41,6 @@ pub struct MotionModel {
 impl MotionModel {
     /// Builds the model for a step of `dt` seconds.
     pub fn new(noise: &MotionNoise, dt: f64) -> MotionModel {
-        let mut f_kin = KinMatrix::identity();
         let mut q_kin = KinMatrix::zeros();
         let axis_accel = [noise.accel_xy, noise.accel_xy, noise.accel_z];
         let (f_pv, f_vv) = if noise.velocity_decay > 0.0 {
@@ -48,8 +51,6 @@ impl MotionModel {
         };
         for (axis, &s) in axis_accel.iter().enumerate() {
             let (p, v) = (CENTRE + axis, VELOCITY + axis);
-            f_kin[(p, v)] = f_pv;
-            f_kin[(v, v)] = f_vv;
             add_white_accel(&mut q_kin, p, v, s, dt);
             q_kin[(SHAPE + axis, SHAPE + axis)] = noise.shape * noise.shape * dt;
         }
@@ -60,7 +61,8 @@ impl MotionModel {
             add_white_accel(&mut q_kp, axis, axis + 3, noise.accel_keypoint, dt);
         }
         MotionModel {
-            f_kin,
+            f_pv,
+            f_vv,
             q_kin,
             f_kp,
             q_kp,
@@ -72,10 +74,7 @@ impl MotionModel {
         // F is the identity but for the position-velocity coupling of each
         // axis: apply it row- then column-wise (about 100 multiplications
         // instead of the 1,458 of a dense 9x9 F P F^T).
-        let (f_pv, f_vv) = (
-            self.f_kin[(CENTRE, VELOCITY)],
-            self.f_kin[(VELOCITY, VELOCITY)],
-        );
+        let (f_pv, f_vv) = (self.f_pv, self.f_vv);
         let mut p = g.cov;
         for axis in 0..3 {
             let (pos, vel) = (CENTRE + axis, VELOCITY + axis);
@@ -177,8 +176,13 @@ mod tests {
             mean: KinVector::from_fn(|i, _| i as f64 * 0.3 - 1.0),
             cov: a * a.transpose() + KinMatrix::identity() * 0.05,
         };
-        let mean = m.f_kin * g.mean;
-        let cov = m.f_kin * g.cov * m.f_kin.transpose() + m.q_kin;
+        let mut f = KinMatrix::identity();
+        for axis in 0..3 {
+            f[(CENTRE + axis, VELOCITY + axis)] = m.f_pv;
+            f[(VELOCITY + axis, VELOCITY + axis)] = m.f_vv;
+        }
+        let mean = f * g.mean;
+        let cov = f * g.cov * f.transpose() + m.q_kin;
         m.predict_kin(&mut g);
         assert!((g.mean - mean).norm() < 1e-12);
         assert!((g.cov - cov).norm() < 1e-12);

@@ -340,8 +340,8 @@ impl Tracker {
         out
     }
 
-    /// Associates camera `c`, updates the matched tracks, and records the
-    /// unmatched candidates as birth points.
+    /// Associates camera `c`'s candidates with the tracks whose box sigma
+    /// points are `sigmas`.
     fn associate(
         &self,
         sigmas: &[Option<BoxSigmaPoints>],
