@@ -63,12 +63,16 @@ impl Solver {
         if rows == 0 || cols == 0 {
             return &self.result;
         }
+        if rows <= cols && self.distinct_row_minima(cost, rows, cols) {
+            return &self.result;
+        }
         let transposed = rows > cols;
         let (n, m) = if transposed {
             (cols, rows)
         } else {
             (rows, cols)
         };
+        self.result.iter_mut().for_each(|r| *r = None);
         if !self.load(cost, rows, cols, transposed) {
             // Nothing feasible: every row stays unassigned.
             return &self.result;
@@ -81,6 +85,38 @@ impl Solver {
             }
         }
         &self.result
+    }
+
+    /// The common easy case, solved without the search: when each row has
+    /// one feasible column strictly cheaper than its others and no two rows
+    /// share it, those columns are the unique optimum (the sum of the row
+    /// minima bounds every complete matching from below, and every row is
+    /// paired, so none has more pairs). The tracker's matrices mostly are
+    /// like this: one clear detection per person and camera. Leaves the
+    /// answer in `result` and returns true, or returns false having changed
+    /// nothing the search needs.
+    fn distinct_row_minima(&mut self, cost: &[f64], rows: usize, cols: usize) -> bool {
+        reset(&mut self.visited_cols, cols, false);
+        for r in 0..rows {
+            let row = &cost[r * cols..(r + 1) * cols];
+            let (mut best, mut lowest, mut second) = (NONE, f64::INFINITY, f64::INFINITY);
+            for (c, &x) in row.iter().enumerate() {
+                if !x.is_finite() {
+                    continue;
+                }
+                if x < lowest {
+                    (best, second, lowest) = (c, lowest, x);
+                } else if x < second {
+                    second = x;
+                }
+            }
+            if best == NONE || lowest == second || self.visited_cols[best] {
+                return false;
+            }
+            self.visited_cols[best] = true;
+            self.result[r] = Some(best);
+        }
+        true
     }
 
     /// Copies `cost` into the `n x m` working matrix (transposing if asked)
@@ -322,6 +358,38 @@ mod tests {
                 expected.1
             );
             assert_eq!(solve(&cost, rows, cols).len(), rows);
+        }
+    }
+
+    /// The tracker's shape: `n` tracks, `m` detections with negative pair
+    /// costs (many gated out), then one zero-cost miss column per track.
+    /// Sparse gates make most of these take the row-minima shortcut, dense
+    /// ones and ties the search.
+    #[test]
+    fn tracker_shaped_matrices_match_brute_force() {
+        let mut rng = Lcg(777);
+        let mut solver = Solver::new();
+        for trial in 0..3000 {
+            let (n, m) = (1 + rng.below(5), rng.below(5));
+            let cols = m + n;
+            let p_gated = [0.9, 0.7, 0.3][trial % 3];
+            let mut cost = vec![f64::INFINITY; n * cols];
+            for i in 0..n {
+                cost[i * cols + m + i] = 0.0;
+                for j in 0..m {
+                    if rng.uniform() >= p_gated {
+                        cost[i * cols + j] = if trial % 5 == 0 {
+                            -(rng.below(3) as f64)
+                        } else {
+                            -rng.uniform() * 10.0
+                        };
+                    }
+                }
+            }
+            let expected = brute_force(&cost, n, cols);
+            let got = score(&cost, cols, solver.solve(&cost, n, cols));
+            assert_eq!(got.0, expected.0, "trial {trial}: {cost:?}");
+            assert!((got.1 - expected.1).abs() < 1e-9, "trial {trial}: {cost:?}");
         }
     }
 
