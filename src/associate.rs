@@ -7,6 +7,7 @@
 //! is computed once per (track, camera) and handed on to the update.
 
 use crate::camera::Camera;
+use crate::elementary::{exp, ln};
 use crate::frame::Detection;
 use crate::lap;
 use crate::measurement::{box_measurement, project_box, BoxSigmaPoints, BoxVector, BOX_STATE};
@@ -108,7 +109,7 @@ pub struct Association {
 /// the box's size, as a detector's does. Depending on the prediction, not on
 /// the detection, keeps `S` detection-independent.
 pub fn box_noise(z_hat: &BoxVector, p: &AssocParams) -> Matrix4<f64> {
-    let h = z_hat[3].exp();
+    let h = exp(z_hat[3]);
     let [l, t, w, hh] = p.box_std;
     Matrix4::from_diagonal(&nalgebra::Vector4::new(
         (l * h).powi(2),
@@ -177,7 +178,7 @@ pub fn jump_innovation(
 /// on the log half-axes and the matching spread of the centre height (see
 /// [`crate::motion::shape_jump`]).
 pub fn shape_jump_extra(kin: &Gaussian<KIN_DIM>, std: f64) -> Vector6<f64> {
-    let half_z = kin.mean[SHAPE + 2].exp();
+    let half_z = exp(kin.mean[SHAPE + 2]);
     Vector6::new(
         0.0,
         0.0,
@@ -189,7 +190,7 @@ pub fn shape_jump_extra(kin: &Gaussian<KIN_DIM>, std: f64) -> Vector6<f64> {
 }
 
 fn box_overlaps_image(z: &BoxVector, camera: &Camera) -> bool {
-    let (l, t, w, h) = (z[0], z[1], z[2].exp(), z[3].exp());
+    let (l, t, w, h) = (z[0], z[1], exp(z[2]), exp(z[3]));
     l < camera.width && t < camera.height && l + w > 0.0 && t + h > 0.0
 }
 
@@ -317,7 +318,7 @@ pub fn associate(
 }
 
 fn logit(p: f64) -> f64 {
-    (p / (1.0 - p)).ln()
+    ln(p / (1.0 - p))
 }
 
 /// Detection probability of each track in a camera: nominal, reduced by the
@@ -352,7 +353,7 @@ pub fn detection_probabilities(boxes: &[Option<(BoxVector, f64)>], p: &AssocPara
 
 /// `[left, top, right, bottom]` of a `[l, t, ln w, ln h]` box.
 fn corners(b: &BoxVector) -> [f64; 4] {
-    [b[0], b[1], b[0] + b[2].exp(), b[1] + b[3].exp()]
+    [b[0], b[1], b[0] + exp(b[2]), b[1] + exp(b[3])]
 }
 
 /// Share of box `a`'s area inside box `b`, both given by their corners.

@@ -4,6 +4,7 @@
 //! the multi-sensor GLMB filter.
 pub mod camera;
 pub mod camera_report;
+pub mod elementary;
 pub mod error;
 pub mod eval;
 pub mod frame;

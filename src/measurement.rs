@@ -6,6 +6,7 @@
 //! detector's is. A keypoint is its pixel `(u, v)`.
 
 use crate::camera::Camera;
+use crate::elementary::{exp, exp_in_place, ln, ln_in_place};
 use crate::frame::Detection;
 use crate::state::{Gaussian, KinVector, KpVector, CENTRE, KIN_DIM, SHAPE};
 use crate::ukf::{SigmaPoints, Weights};
@@ -30,7 +31,7 @@ pub fn project_box(camera: &Camera, x: &KinVector) -> Option<BoxVector> {
 #[inline]
 pub fn project_box_of(camera: &Camera, x: &Vector6<f64>) -> Option<BoxVector> {
     let centre = Vector3::new(x[0], x[1], x[2]);
-    let axes = Vector3::new(x[3].exp(), x[4].exp(), x[5].exp());
+    let axes = Vector3::new(exp(x[3]), exp(x[4]), exp(x[5]));
     project_ellipsoid(camera, &centre, &axes)
 }
 
@@ -48,6 +49,15 @@ pub fn project_ellipsoid(
 /// [`project_ellipsoid`] from the centre's homogeneous image `hc`.
 #[inline]
 fn ellipsoid_box(camera: &Camera, hc: &Vector3<f64>, axes: &Vector3<f64>) -> Option<BoxVector> {
+    let [l, t, w, h] = ellipsoid_extent(camera, hc, axes)?;
+    Some(Vector4::new(l, t, ln(w), ln(h)))
+}
+
+/// `[left, top, width, height]` in pixels of the ellipsoid with the
+/// centre's homogeneous image `hc`; `None` when any extreme point is behind
+/// the camera or the box is empty.
+#[inline]
+fn ellipsoid_extent(camera: &Camera, hc: &Vector3<f64>, axes: &Vector3<f64>) -> Option<[f64; 4]> {
     // The projection is affine in the point before the division, so the
     // extreme points' images are the centre's plus or minus the axes'.
     let m = camera.p.fixed_view::<3, 3>(0, 0);
@@ -78,7 +88,7 @@ fn ellipsoid_box(camera: &Camera, hc: &Vector3<f64>, axes: &Vector3<f64>) -> Opt
         }
     }
     let (w, h) = (umax - umin, vmax - vmin);
-    (w > 0.0 && h > 0.0).then(|| Vector4::new(umin, vmin, w.ln(), h.ln()))
+    (w > 0.0 && h > 0.0).then_some([umin, vmin, w, h])
 }
 
 /// Number of sigma points of the box state.
@@ -104,19 +114,25 @@ impl BoxSigmaPoints {
     /// covariance has no square root.
     pub fn new(kin: &Gaussian<KIN_DIM>, w: &Weights) -> Option<Self> {
         let points = SigmaPoints::marginal(kin, &BOX_STATE, w)?;
-        let mean_axes = points.mean.fixed_rows::<3>(3).map(f64::exp);
+        // exp(s + d) = exp(s) exp(d) and exp(s - d) = exp(s) / exp(d): the
+        // mean's three exponentials and one per log-shape entry of the
+        // factor, all in one pass (see `crate::elementary`). Entries above
+        // the diagonal are zero and give a factor of one.
+        let mut e = [0.0; 3 + 3 * 6];
+        for a in 0..3 {
+            e[a] = points.mean[3 + a];
+            for j in 0..6 {
+                e[3 + 6 * a + j] = points.spread[(3 + a, j)];
+            }
+        }
+        exp_in_place(&mut e);
+        let mean_axes = Vector3::new(e[0], e[1], e[2]);
         let mut axes = [mean_axes; BOX_SIGMA_COUNT];
         for j in 0..6 {
             for a in 0..3 {
-                // exp(s + d) = exp(s) exp(d) and exp(s - d) = exp(s) / exp(d);
-                // the factor is lower triangular, so a log half-axis above
-                // the column's diagonal keeps the mean's value.
-                let d = points.spread[(3 + a, j)];
-                if d != 0.0 {
-                    let e = d.exp();
-                    axes[2 * j + 1][a] = mean_axes[a] * e;
-                    axes[2 * j + 2][a] = mean_axes[a] / e;
-                }
+                let f = e[3 + 6 * a + j];
+                axes[2 * j + 1][a] = mean_axes[a] * f;
+                axes[2 * j + 2][a] = mean_axes[a] / f;
             }
         }
         Some(BoxSigmaPoints { points, axes })
@@ -139,19 +155,67 @@ impl BoxSigmaPoints {
     /// minus a column of the factor, so its homogeneous image is the mean's
     /// plus or minus that column's (zero for the last three columns: the
     /// factor is lower triangular).
+    ///
+    /// The 12 points are worked on side by side, one array per coordinate,
+    /// so every step below is a loop over 12 numbers that compiles to SIMD;
+    /// point by point, the 72 divisions and 24 logarithms were a third of
+    /// the tracker's instructions.
     pub fn project_all(
         &self,
         camera: &Camera,
         z0: &BoxVector,
     ) -> Option<[BoxVector; BOX_SIGMA_COUNT]> {
+        const P: usize = BOX_SIGMA_COUNT - 1;
         let hc0 = camera.project_h(&self.centre(0));
         let m = camera.p.fixed_view::<3, 3>(0, 0);
-        let mut out = [*z0; BOX_SIGMA_COUNT];
+        // Homogeneous images of the points' centres: [x, y, z][point - 1].
+        let mut centre = [[0.0; P]; 3];
         for j in 0..6 {
-            let (plus, minus) = (2 * j + 1, 2 * j + 2);
             let dh = m * self.points.spread.fixed_view::<3, 1>(0, j);
-            out[plus] = ellipsoid_box(camera, &(hc0 + dh), &self.axes[plus])?;
-            out[minus] = ellipsoid_box(camera, &(hc0 - dh), &self.axes[minus])?;
+            for r in 0..3 {
+                centre[r][2 * j] = hc0[r] + dh[r];
+                centre[r][2 * j + 1] = hc0[r] - dh[r];
+            }
+        }
+        let (mut umin, mut umax) = ([f64::MAX; P], [f64::MIN; P]);
+        let (mut vmin, mut vmax) = ([f64::MAX; P], [f64::MIN; P]);
+        let mut behind = false;
+        for i in 0..P {
+            let half = &self.axes[i + 1];
+            for axis in 0..3 {
+                for sign in [1.0, -1.0] {
+                    let a = sign * half[axis];
+                    let hx = centre[0][i] + m[(0, axis)] * a;
+                    let hy = centre[1][i] + m[(1, axis)] * a;
+                    let hz = centre[2][i] + m[(2, axis)] * a;
+                    behind |= hz <= 1e-6;
+                    let r = 1.0 / hz;
+                    let (u, v) = (hx * r, hy * r);
+                    // Plain comparisons, not f64::min/max (see
+                    // `ellipsoid_extent`).
+                    umin[i] = if u < umin[i] { u } else { umin[i] };
+                    umax[i] = if u > umax[i] { u } else { umax[i] };
+                    vmin[i] = if v < vmin[i] { v } else { vmin[i] };
+                    vmax[i] = if v > vmax[i] { v } else { vmax[i] };
+                }
+            }
+        }
+        let mut sizes = [0.0; 2 * P];
+        let mut empty = false;
+        for i in 0..P {
+            let (w, h) = (umax[i] - umin[i], vmax[i] - vmin[i]);
+            // Written to be false for NaN too.
+            empty |= !(w > 0.0 && h > 0.0);
+            sizes[i] = w;
+            sizes[P + i] = h;
+        }
+        if behind || empty {
+            return None;
+        }
+        ln_in_place(&mut sizes);
+        let mut out = [*z0; BOX_SIGMA_COUNT];
+        for i in 0..P {
+            out[i + 1] = Vector4::new(umin[i], vmin[i], sizes[i], sizes[P + i]);
         }
         Some(out)
     }
@@ -160,7 +224,7 @@ impl BoxSigmaPoints {
 /// The measurement vector of a detection's box.
 #[inline]
 pub fn box_measurement(d: &Detection) -> BoxVector {
-    Vector4::new(d.bbox[0], d.bbox[1], d.bbox[2].ln(), d.bbox[3].ln())
+    Vector4::new(d.bbox[0], d.bbox[1], ln(d.bbox[2]), ln(d.bbox[3]))
 }
 
 /// The keypoint state coordinates a pixel depends on: the position.

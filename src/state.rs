@@ -52,7 +52,7 @@ impl Gaussian<KIN_DIM> {
     }
     /// Ellipsoid half-axes in metres (exp of the log-shape state).
     pub fn half_axes(&self) -> Vector3<f64> {
-        self.mean.fixed_rows::<3>(SHAPE).map(f64::exp)
+        self.mean.fixed_rows::<3>(SHAPE).map(crate::elementary::exp)
     }
 }
 

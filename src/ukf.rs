@@ -6,6 +6,7 @@
 //! [`Innovation`] scores every candidate detection ([`Innovation::nll`]) and
 //! then updates the track ([`ukf_update`]).
 
+use crate::elementary::ln;
 use crate::linalg::{cholesky, lower_inverse, solve_lower, solve_lower_transpose};
 use crate::state::Gaussian;
 use nalgebra::{SMatrix, SVector};
@@ -92,7 +93,7 @@ impl<const N: usize, const M: usize> Innovation<N, M> {
         let s = (s + s.transpose()) * 0.5;
         let l = cholesky(&s)?;
         // One logarithm of the product rather than one per diagonal entry.
-        let half_log_det = l.diagonal().iter().product::<f64>().ln()
+        let half_log_det = ln(l.diagonal().iter().product::<f64>())
             + 0.5 * M as f64 * (2.0 * std::f64::consts::PI).ln();
         Some(Innovation {
             z_hat,
