@@ -1,5 +1,5 @@
 //! Small fixed-size dense linear algebra the filter runs millions of times:
-//! Cholesky factor, triangular solves and the triangular inverse.
+//! Cholesky factor, the transposed triangular solve and the triangular inverse.
 //!
 //! nalgebra has all of these, written for any storage and dimension; for the
 //! 2x2 to 9x9 matrices of the tracker its generic loops cost more than the
@@ -54,26 +54,6 @@ pub fn lower_inverse<const N: usize>(l: &SMatrix<f64, N, N>) -> SMatrix<f64, N, 
         }
     }
     inv
-}
-
-/// `L^-1 b` for a lower-triangular `l` (forward substitution).
-#[inline]
-pub fn solve_lower<const N: usize, const C: usize>(
-    l: &SMatrix<f64, N, N>,
-    b: &SMatrix<f64, N, C>,
-) -> SMatrix<f64, N, C> {
-    let inv_diag = inverse_diagonal(l);
-    let mut y = *b;
-    for c in 0..C {
-        for i in 0..N {
-            let mut s = y[(i, c)];
-            for k in 0..i {
-                s -= l[(i, k)] * y[(k, c)];
-            }
-            y[(i, c)] = s * inv_diag[i];
-        }
-    }
-    y
 }
 
 /// `L^-T b` for a lower-triangular `l` (back substitution on its transpose).
@@ -141,12 +121,11 @@ mod tests {
     }
 
     #[test]
-    fn triangular_inverse_and_solves() {
+    fn triangular_inverse_and_solve() {
         let l = cholesky(&spd()).unwrap();
         let inv = lower_inverse(&l);
         assert!((inv * l - Matrix4::identity()).norm() < 1e-12);
         let b = Matrix4x2::new(1.0, 2.0, -1.0, 0.5, 3.0, 0.0, 0.25, -2.0);
-        assert!((l * solve_lower(&l, &b) - b).norm() < 1e-12);
         assert!((l.transpose() * solve_lower_transpose(&l, &b) - b).norm() < 1e-12);
     }
 }

@@ -7,7 +7,7 @@
 //! then updates the track ([`ukf_update`]).
 
 use crate::elementary::ln;
-use crate::linalg::{cholesky, lower_inverse, solve_lower, solve_lower_transpose};
+use crate::linalg::{cholesky, lower_inverse, solve_lower_transpose};
 use crate::state::Gaussian;
 use nalgebra::{SMatrix, SVector};
 
@@ -224,18 +224,21 @@ where
     F: FnMut(&SVector<f64, N>) -> Option<SVector<f64, M>>,
 {
     let sp = SigmaPoints::new(g, w)?;
-    moments(&sp, w, r, |i| h(&sp.point(i)))
+    moments(&sp, w, r, |i| h(&sp.point(i))).map(|(inn, _)| inn)
 }
 
 /// Mean, covariance (plus `r`) and cross covariance of the images of the
 /// sigma points `sp`, `image(i)` being the measurement at point `i`
-/// (`None` at any point: the measurement cannot be predicted).
+/// (`None` at any point: the measurement cannot be predicted). Also returns
+/// `D`, whose row `j` is the difference of the images of the two points of
+/// column `j` (`P_xz = w_i gamma L D`), which gives the regression on the
+/// state without a second triangular solve.
 fn moments<const K: usize, const M: usize, F>(
     sp: &SigmaPoints<K>,
     w: &Weights,
     r: &SMatrix<f64, M, M>,
     mut image: F,
-) -> Option<Innovation<K, M>>
+) -> Option<(Innovation<K, M>, SMatrix<f64, K, M>)>
 where
     F: FnMut(usize) -> Option<SVector<f64, M>>,
 {
@@ -249,15 +252,14 @@ where
     // covariance is then corrected by the mean shift (a single pass).
     let mut sum_dz = SVector::<f64, M>::zeros();
     let mut pzz = SMatrix::<f64, M, M>::zeros();
-    let mut pxz = SMatrix::<f64, K, M>::zeros();
+    let mut diff = SMatrix::<f64, K, M>::zeros();
     for j in 0..K {
-        let col = sp.spread.column(j);
         let dz_plus = image(2 * j + 1)? - z0;
         let dz_minus = image(2 * j + 2)? - z0;
         sum_dz += dz_plus + dz_minus;
         pzz += dz_plus * dz_plus.transpose() + dz_minus * dz_minus.transpose();
         // The two points of a column have offsets +col and -col.
-        pxz += col * (dz_plus - dz_minus).transpose();
+        diff.set_row(j, &(dz_plus - dz_minus).transpose());
     }
     // Mean and covariances with weights wm0 for the centre, wi for the rest.
     let mean_dz = sum_dz * w.wi;
@@ -270,8 +272,8 @@ where
     let pzz = pzz * w.wi - (mean_dz * sum_dz.transpose() + sum_dz * mean_dz.transpose()) * w.wi
         + mean_dz * mean_dz.transpose() * (wsum + w.wc0);
     // Sum of dx over the symmetric pairs is zero, so P_xz needs no correction.
-    let pxz = pxz * w.wi;
-    Innovation::from_parts(z_hat, pzz + r, pxz)
+    let pxz = sp.spread * diff * w.wi;
+    Some((Innovation::from_parts(z_hat, pzz + r, pxz)?, diff))
 }
 
 /// Unscented transform of `g` through a measurement that depends only on
@@ -314,16 +316,29 @@ pub fn unscented_innovation_marginal_slr<const N: usize, const K: usize, const M
 where
     F: FnMut(usize) -> Option<SVector<f64, M>>,
 {
-    let inn = moments(sp, w, r, image)?;
-    let c_xm = SMatrix::<f64, N, K>::from_fn(|i, j| g.cov[(i, idx[j])]);
-    // C^-1 P_xz with the same factor: L y = P_xz, then L^T x = y.
-    let gain = solve_lower_transpose(&sp.root, &solve_lower(&sp.root, &inn.pxz));
+    let (inn, diff) = moments(sp, w, r, image)?;
+    // C^-1 P_xz = (L L^T)^-1 w_i gamma L D = w_i gamma L^-T D: one solve.
+    let gain = solve_lower_transpose(&sp.root, &(diff * (w.wi * w.gamma)));
+    // The rows of the measured coordinates are the marginal's own cross
+    // covariance (C[idx, idx] C[idx, idx]^-1 P_xz); only the others need the
+    // regression.
+    let mut pxz = SMatrix::<f64, N, M>::zeros();
+    let mut measured = [false; N];
+    for (j, &row) in idx.iter().enumerate() {
+        measured[row] = true;
+        pxz.set_row(row, &inn.pxz.row(j));
+    }
+    for row in (0..N).filter(|&row| !measured[row]) {
+        for c in 0..M {
+            pxz[(row, c)] = (0..K).map(|j| g.cov[(row, idx[j])] * gain[(j, c)]).sum();
+        }
+    }
     let full = Innovation {
         z_hat: inn.z_hat,
         s: inn.s,
         s_root_inv: inn.s_root_inv,
         half_log_det: inn.half_log_det,
-        pxz: c_xm * gain,
+        pxz,
     };
     Some((full, gain.transpose()))
 }
