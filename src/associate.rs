@@ -129,11 +129,14 @@ pub fn box_innovation(
 ) -> Option<BoxInnovation> {
     let sigma = BoxSigmaPoints::new(kin, weights)?;
     let z0 = sigma.project(camera, 0)?;
-    box_prediction(kin, &sigma, &z0, camera, weights, p).map(|(inn, _)| inn)
+    let mut out = None;
+    box_prediction(kin, &sigma, &z0, camera, weights, p, &mut out);
+    out
 }
 
 /// [`box_innovation`] from the track's box sigma points and the box `z0` of
-/// their mean, with the box's regression Jacobian on [`BOX_STATE`].
+/// their mean, written to `out` (left `None` when the box cannot be
+/// predicted); returns the box's regression Jacobian on [`BOX_STATE`].
 fn box_prediction(
     kin: &Gaussian<KIN_DIM>,
     sigma: &BoxSigmaPoints,
@@ -141,13 +144,14 @@ fn box_prediction(
     camera: &Camera,
     weights: &Weights,
     p: &AssocParams,
-) -> Option<(BoxInnovation, Matrix4x6<f64>)> {
+    out: &mut Option<BoxInnovation>,
+) -> Option<Matrix4x6<f64>> {
     if !box_overlaps_image(z0, camera) {
         return None;
     }
     let r = box_noise(z0, p);
     let boxes = sigma.project_all(camera, z0)?;
-    unscented_innovation_marginal_slr(kin, &BOX_STATE, &sigma.points, weights, &r, |i| {
+    unscented_innovation_marginal_slr(kin, &BOX_STATE, &sigma.points, weights, &r, out, |i| {
         Some(boxes[i])
     })
 }
@@ -250,17 +254,17 @@ pub fn associate(
             let c = &candidates[j];
             (c.floor - centre).norm() <= p.tau_g + p.floor_sigmas * c.floor_std
         }));
+        // The innovations are written where they are kept: moving them
+        // (600 bytes each) was a twentieth of CMC1's instructions.
+        innovations.push([None, None]);
+        let [normal, jumped_inn] = innovations.last_mut().expect("just pushed");
         // The unscented transform is the expensive part: skip it for tracks
         // that no detection of this camera passes the ground gate for.
-        let pred = match (&sigmas[i], &mean_boxes[i]) {
+        let jac = match (&sigmas[i], &mean_boxes[i]) {
             (Some(sigma), Some((z0, _))) if !near.is_empty() => {
-                box_prediction(&track.kin, sigma, z0, camera, weights, p)
+                box_prediction(&track.kin, sigma, z0, camera, weights, p, normal)
             }
             _ => None,
-        };
-        let (inn, jac) = match pred {
-            Some((inn, jac)) => (Some(inn), Some(jac)),
-            None => (None, None),
         };
         let tau = p.tau_c + logit(pd[i]) - logit(p.p_detect);
         let pair_cost = |inn: &BoxInnovation, z: &BoxVector, penalty: f64| {
@@ -268,7 +272,7 @@ pub fn associate(
             let c = inn.nll_at(m2) + penalty - tau;
             (c < 0.0 && m2 <= p.gate_mahalanobis).then_some(c)
         };
-        if let Some(inn) = &inn {
+        if let Some(inn) = normal.as_ref() {
             for &j in near.iter() {
                 if let Some(c) = pair_cost(inn, &candidates[j].z, 0.0) {
                     cost[i * cols + j] = c;
@@ -279,13 +283,13 @@ pub fn associate(
         // under both modes and takes the cheaper. Scoring it only when the
         // normal mode explains nothing was half the cost but let a neighbour's
         // box pass for the changed person's (CMC5: 20 identities instead of 15).
-        let jump = match (&inn, &jac) {
-            (Some(inn), Some(jac)) if p.shape_jump_std > 0.0 => {
-                jump_innovation(inn, jac, &shape_jump_extra(&track.kin, p.shape_jump_std))
+        if let (Some(inn), Some(jac)) = (normal.as_ref(), &jac) {
+            if p.shape_jump_std > 0.0 {
+                *jumped_inn =
+                    jump_innovation(inn, jac, &shape_jump_extra(&track.kin, p.shape_jump_std));
             }
-            _ => None,
-        };
-        if let Some(jinn) = &jump {
+        }
+        if let Some(jinn) = jumped_inn.as_ref() {
             for &j in near.iter() {
                 if let Some(c) = pair_cost(jinn, &candidates[j].z, jump_penalty) {
                     if c < cost[i * cols + j] {
@@ -295,7 +299,6 @@ pub fn associate(
                 }
             }
         }
-        innovations.push([inn, jump]);
     }
     let assignment = solver.solve(cost, n, cols);
     let mut taken = vec![false; m];

@@ -295,12 +295,16 @@ where
     F: FnMut(&SVector<f64, K>) -> Option<SVector<f64, M>>,
 {
     let sp = SigmaPoints::marginal(g, idx, w)?;
-    unscented_innovation_marginal_slr(g, idx, &sp, w, r, |i| h(&sp.point(i))).map(|(inn, _)| inn)
+    let mut out = None;
+    unscented_innovation_marginal_slr(g, idx, &sp, w, r, &mut out, |i| h(&sp.point(i)));
+    out
 }
 
 /// [`unscented_innovation_marginal`] from the marginal's sigma points `sp`
 /// (made by [`SigmaPoints::marginal`] with the same `idx` and `w`), `image(i)`
-/// being the measurement at point `i`; also returns the statistical linear
+/// being the measurement at point `i`. Writes the innovation to `out`
+/// (`None` when it cannot be predicted; in place, as a caller keeping many
+/// of them would otherwise copy each) and returns the statistical linear
 /// regression of the measurement on the coordinates `idx`:
 /// `J = P_zx[idx] C[idx, idx]^-1` (M x K), the best linear fit of `h` over
 /// the sigma points. It predicts how the innovation changes when the state
@@ -311,11 +315,13 @@ pub fn unscented_innovation_marginal_slr<const N: usize, const K: usize, const M
     sp: &SigmaPoints<K>,
     w: &Weights,
     r: &SMatrix<f64, M, M>,
+    out: &mut Option<Innovation<N, M>>,
     image: F,
-) -> Option<(Innovation<N, M>, SMatrix<f64, M, K>)>
+) -> Option<SMatrix<f64, M, K>>
 where
     F: FnMut(usize) -> Option<SVector<f64, M>>,
 {
+    *out = None;
     let (inn, diff) = moments(sp, w, r, image)?;
     // C^-1 P_xz = (L L^T)^-1 w_i gamma L D = w_i gamma L^-T D: one solve.
     let gain = solve_lower_transpose(&sp.root, &(diff * (w.wi * w.gamma)));
@@ -333,14 +339,14 @@ where
             pxz[(row, c)] = (0..K).map(|j| g.cov[(row, idx[j])] * gain[(j, c)]).sum();
         }
     }
-    let full = Innovation {
+    *out = Some(Innovation {
         z_hat: inn.z_hat,
         s: inn.s,
         s_root_inv: inn.s_root_inv,
         half_log_det: inn.half_log_det,
         pxz,
-    };
-    Some((full, gain.transpose()))
+    });
+    Some(gain.transpose())
 }
 
 /// Kalman update of `g` with measurement `z` and its innovation:
@@ -479,10 +485,17 @@ mod tests {
         let w = Weights::new(3, &UtParams::default());
         let r = Matrix2::identity();
         let sp = SigmaPoints::marginal(&g, &[0, 2], &w).unwrap();
-        let (_, j) =
-            unscented_innovation_marginal_slr(&g, &[0, 2], &sp, &w, &r, |i| Some(a * sp.point(i)))
-                .unwrap();
+        let mut inn = None;
+        let j = unscented_innovation_marginal_slr(&g, &[0, 2], &sp, &w, &r, &mut inn, |i| {
+            Some(a * sp.point(i))
+        })
+        .unwrap();
         assert!((j - a).norm() < 1e-10);
+        // The innovation it wrote is the linear model's exact one.
+        let inn = inn.unwrap();
+        let h = nalgebra::Matrix2x3::new(a[(0, 0)], 0.0, a[(0, 1)], a[(1, 0)], 0.0, a[(1, 1)]);
+        assert!((inn.s - (h * g.cov * h.transpose() + r)).norm() < 1e-10);
+        assert!((inn.pxz - g.cov * h.transpose()).norm() < 1e-10);
     }
 
     #[test]
