@@ -12,6 +12,7 @@ pub mod io;
 pub mod lap;
 pub mod linalg;
 pub mod sim;
+pub mod simd;
 pub mod skeleton;
 
 pub use camera::Camera;

@@ -157,10 +157,38 @@ impl BoxSigmaPoints {
     /// factor is lower triangular).
     ///
     /// The 12 points are worked on side by side, one array per coordinate,
-    /// so every step below is a loop over 12 numbers that compiles to SIMD;
+    /// so every step is a loop over 12 numbers that compiles to SIMD;
     /// point by point, the 72 divisions and 24 logarithms were a third of
-    /// the tracker's instructions.
+    /// the tracker's instructions. On a CPU with AVX2 the same code runs
+    /// four lanes wide instead of two ([`crate::simd`]).
     pub fn project_all(
+        &self,
+        camera: &Camera,
+        z0: &BoxVector,
+    ) -> Option<[BoxVector; BOX_SIGMA_COUNT]> {
+        #[cfg(target_arch = "x86_64")]
+        if crate::simd::has_avx2() {
+            // SAFETY: the CPU has AVX2, checked just above.
+            return unsafe { self.project_all_avx2(camera, z0) };
+        }
+        self.project_all_here(camera, z0)
+    }
+
+    /// [`Self::project_all`] compiled for AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn project_all_avx2(
+        &self,
+        camera: &Camera,
+        z0: &BoxVector,
+    ) -> Option<[BoxVector; BOX_SIGMA_COUNT]> {
+        self.project_all_here(camera, z0)
+    }
+
+    /// [`Self::project_all`] for whatever instruction set its caller is
+    /// compiled for.
+    #[inline(always)]
+    fn project_all_here(
         &self,
         camera: &Camera,
         z0: &BoxVector,
@@ -291,6 +319,34 @@ mod tests {
             let shared = sp.project(&cam, i).unwrap();
             assert!((direct - shared).norm() < 1e-9, "point {i}");
             assert!((direct - combined).norm() < 1e-9, "point {i}");
+        }
+    }
+
+    #[test]
+    fn both_instruction_set_copies_project_to_the_same_bits() {
+        // On a CPU with AVX2 `project_all` runs the AVX2 copy and
+        // `project_all_here` the baseline one; without it both are the same.
+        let cam = camera();
+        let w = Weights::new(KIN_DIM, &crate::ukf::UtParams::default());
+        for step in 0..50 {
+            let t = step as f64 * 0.1;
+            let mut kin = Gaussian {
+                mean: KinVector::zeros(),
+                cov: crate::state::KinMatrix::identity() * (0.002 + 0.001 * t),
+            };
+            kin.mean[CENTRE] = -1.0 + 0.04 * step as f64;
+            kin.mean[CENTRE + 1] = t.sin();
+            kin.mean[CENTRE + 2] = 0.9 + 0.1 * t.cos();
+            kin.mean[SHAPE] = (0.2 + 0.01 * t).ln();
+            kin.mean[SHAPE + 2] = 0.9f64.ln();
+            kin.cov[(CENTRE, SHAPE + 1)] = 0.0005;
+            kin.cov[(SHAPE + 1, CENTRE)] = 0.0005;
+            let sp = BoxSigmaPoints::new(&kin, &w).unwrap();
+            let z0 = sp.project(&cam, 0).unwrap();
+            let (a, b) = (sp.project_all(&cam, &z0), sp.project_all_here(&cam, &z0));
+            let bits =
+                |x: Option<[BoxVector; BOX_SIGMA_COUNT]>| x.unwrap().map(|v| v.map(f64::to_bits));
+            assert_eq!(bits(a), bits(b), "step {step}");
         }
     }
 
