@@ -250,17 +250,18 @@ where
     let z0 = image(0)?;
     // Accumulate around z0 rather than around the unknown mean: the
     // covariance is then corrected by the mean shift (a single pass).
-    let mut sum_dz = SVector::<f64, M>::zeros();
-    let mut pzz = SMatrix::<f64, M, M>::zeros();
-    let mut diff = SMatrix::<f64, K, M>::zeros();
+    // Row j: the image of point 2j+1 (offset +col j) or 2j+2 (-col j)
+    // minus z0. Kept as matrices so that the sums below run down their
+    // columns, which vectorises.
+    let mut plus = SMatrix::<f64, K, M>::zeros();
+    let mut minus = SMatrix::<f64, K, M>::zeros();
     for j in 0..K {
-        let dz_plus = image(2 * j + 1)? - z0;
-        let dz_minus = image(2 * j + 2)? - z0;
-        sum_dz += dz_plus + dz_minus;
-        pzz += dz_plus * dz_plus.transpose() + dz_minus * dz_minus.transpose();
-        // The two points of a column have offsets +col and -col.
-        diff.set_row(j, &(dz_plus - dz_minus).transpose());
+        plus.set_row(j, &(image(2 * j + 1)? - z0).transpose());
+        minus.set_row(j, &(image(2 * j + 2)? - z0).transpose());
     }
+    let sum_dz = (plus.row_sum() + minus.row_sum()).transpose();
+    let pzz = plus.tr_mul(&plus) + minus.tr_mul(&minus);
+    let diff = plus - minus;
     // Mean and covariances with weights wm0 for the centre, wi for the rest.
     let mean_dz = sum_dz * w.wi;
     let z_hat = z0 + mean_dz;
