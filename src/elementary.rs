@@ -4,9 +4,9 @@
 //! Every box the tracker predicts is `[left, top, ln w, ln h]`, so each
 //! unscented transform takes 26 logarithms, and each track's box sigma
 //! points 18 exponentials of log half-axes; libm's `log` and `exp` are a
-//! call per value and were a fifth of the tracker's instructions on CMC1. The algorithms and
-//! their minimax coefficients are fdlibm's (`e_log.c`, `e_exp.c`; errors
-//! below 1 ulp). Here the argument reductions use whole 64-bit words and
+//! call per value and were a fifth of the tracker's instructions on CMC1.
+//! The algorithms and their minimax coefficients are fdlibm's (`e_log.c`,
+//! `e_exp.c`; errors below 1 ulp). Here the argument reductions use whole 64-bit words and
 //! integers are moved in and out of floats by the `2^52` trick, so nothing
 //! needs a branch or a 64-bit integer to float conversion, which SSE2 does
 //! not have. Arguments outside the plain range go to libm.
