@@ -77,14 +77,22 @@ pub fn ln(x: f64) -> f64 {
 /// numbers get `f64::ln`'s answer (NaN, -inf, inf).
 #[inline]
 pub fn ln_in_place<const N: usize>(v: &mut [f64; N]) {
-    if v.iter().fold(true, |ok, &x| ok & is_plain(x)) {
-        for x in v.iter_mut() {
-            *x = ln_plain(*x);
-        }
+    map_in_place(v, is_plain, ln_plain, f64::ln);
+}
+
+/// `plain` of every entry when `in_range` holds for all of them (checked
+/// without branching, so both loops vectorise), else `libm` of every entry.
+#[inline(always)]
+fn map_in_place<const N: usize>(
+    v: &mut [f64; N],
+    in_range: impl Fn(f64) -> bool,
+    plain: impl Fn(f64) -> f64,
+    libm: impl Fn(f64) -> f64,
+) {
+    if v.iter().fold(true, |ok, &x| ok & in_range(x)) {
+        v.iter_mut().for_each(|x| *x = plain(*x));
     } else {
-        for x in v.iter_mut() {
-            *x = x.ln();
-        }
+        v.iter_mut().for_each(|x| *x = libm(*x));
     }
 }
 
@@ -140,15 +148,7 @@ pub fn exp(x: f64) -> f64 {
 /// [`exp_plain`]'s range).
 #[inline]
 pub fn exp_in_place<const N: usize>(v: &mut [f64; N]) {
-    if v.iter().fold(true, |ok, &x| ok & is_exp_plain(x)) {
-        for x in v.iter_mut() {
-            *x = exp_plain(*x);
-        }
-    } else {
-        for x in v.iter_mut() {
-            *x = x.exp();
-        }
-    }
+    map_in_place(v, is_exp_plain, exp_plain, f64::exp);
 }
 
 #[cfg(test)]
