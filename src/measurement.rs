@@ -49,46 +49,61 @@ pub fn project_ellipsoid(
 /// [`project_ellipsoid`] from the centre's homogeneous image `hc`.
 #[inline]
 fn ellipsoid_box(camera: &Camera, hc: &Vector3<f64>, axes: &Vector3<f64>) -> Option<BoxVector> {
-    let [l, t, w, h] = ellipsoid_extent(camera, hc, axes)?;
-    Some(Vector4::new(l, t, ln(w), ln(h)))
+    let [l, t, w, h] = ellipsoid_extents(camera, &[[hc.x], [hc.y], [hc.z]], &[*axes])?;
+    Some(Vector4::new(l[0], t[0], ln(w[0]), ln(h[0])))
 }
 
-/// `[left, top, width, height]` in pixels of the ellipsoid with the
-/// centre's homogeneous image `hc`; `None` when any extreme point is behind
-/// the camera or the box is empty.
-#[inline]
-fn ellipsoid_extent(camera: &Camera, hc: &Vector3<f64>, axes: &Vector3<f64>) -> Option<[f64; 4]> {
-    // The projection is affine in the point before the division, so the
-    // extreme points' images are the centre's plus or minus the axes'.
+/// `[left, top, width, height]` in pixels of `P` ellipsoids, given the
+/// homogeneous images of their centres (`centre[row][i]`) and their
+/// half-axes; `None` when any extreme point is behind the camera or any box
+/// is empty.
+///
+/// The projection is affine in the point before the division, so the
+/// extreme points' images are the centre's plus or minus the axes'. The
+/// ellipsoids are worked on side by side, one array per coordinate, so for
+/// the 12 sigma points every step is a loop over 12 numbers that compiles
+/// to SIMD; point by point, the 72 divisions and 24 logarithms of a
+/// transform were a third of the tracker's instructions.
+#[inline(always)]
+fn ellipsoid_extents<const P: usize>(
+    camera: &Camera,
+    centre: &[[f64; P]; 3],
+    axes: &[Vector3<f64>; P],
+) -> Option<[[f64; P]; 4]> {
     let m = camera.p.fixed_view::<3, 3>(0, 0);
-    let (mut umin, mut umax, mut vmin, mut vmax) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-    for axis in 0..3 {
-        let off = m.column(axis) * axes[axis];
-        for h in [hc + off, hc - off] {
-            if h.z <= 1e-6 {
-                return None;
-            }
-            let r = 1.0 / h.z;
-            let (u, v) = (h.x * r, h.y * r);
-            // Plain comparisons, not f64::min/max: their NaN handling cost
-            // a tenth of the projection, and a NaN pixel (from a NaN
-            // state) leaves the box empty, which the check below rejects.
-            if u < umin {
-                umin = u;
-            }
-            if u > umax {
-                umax = u;
-            }
-            if v < vmin {
-                vmin = v;
-            }
-            if v > vmax {
-                vmax = v;
+    let (mut umin, mut umax) = ([f64::MAX; P], [f64::MIN; P]);
+    let (mut vmin, mut vmax) = ([f64::MAX; P], [f64::MIN; P]);
+    let mut behind = false;
+    for i in 0..P {
+        for axis in 0..3 {
+            for sign in [1.0, -1.0] {
+                let a = sign * axes[i][axis];
+                let hx = centre[0][i] + m[(0, axis)] * a;
+                let hy = centre[1][i] + m[(1, axis)] * a;
+                let hz = centre[2][i] + m[(2, axis)] * a;
+                behind |= hz <= 1e-6;
+                let r = 1.0 / hz;
+                let (u, v) = (hx * r, hy * r);
+                // Plain comparisons, not f64::min/max: their NaN handling
+                // cost a tenth of the projection, and a NaN pixel (from a
+                // NaN state) leaves the box empty, which the check below
+                // rejects.
+                umin[i] = if u < umin[i] { u } else { umin[i] };
+                umax[i] = if u > umax[i] { u } else { umax[i] };
+                vmin[i] = if v < vmin[i] { v } else { vmin[i] };
+                vmax[i] = if v > vmax[i] { v } else { vmax[i] };
             }
         }
     }
-    let (w, h) = (umax - umin, vmax - vmin);
-    (w > 0.0 && h > 0.0).then_some([umin, vmin, w, h])
+    let mut w = [0.0; P];
+    let mut h = [0.0; P];
+    let mut empty = false;
+    for i in 0..P {
+        (w[i], h[i]) = (umax[i] - umin[i], vmax[i] - vmin[i]);
+        // Written to be true for NaN too.
+        empty |= !(w[i] > 0.0 && h[i] > 0.0);
+    }
+    (!behind && !empty).then_some([umin, vmin, w, h])
 }
 
 /// Number of sigma points of the box state.
@@ -156,11 +171,9 @@ impl BoxSigmaPoints {
     /// plus or minus that column's (zero for the last three columns: the
     /// factor is lower triangular).
     ///
-    /// The 12 points are worked on side by side, one array per coordinate,
-    /// so every step is a loop over 12 numbers that compiles to SIMD;
-    /// point by point, the 72 divisions and 24 logarithms were a third of
-    /// the tracker's instructions. On a CPU with AVX2 the same code runs
-    /// four lanes wide instead of two ([`crate::simd`]).
+    /// The 12 points are projected side by side ([`ellipsoid_extents`]); on
+    /// a CPU with AVX2 that code runs four lanes wide instead of two
+    /// ([`crate::simd`]).
     pub fn project_all(
         &self,
         camera: &Camera,
@@ -205,45 +218,13 @@ impl BoxSigmaPoints {
                 centre[r][2 * j + 1] = hc0[r] - dh[r];
             }
         }
-        let (mut umin, mut umax) = ([f64::MAX; P], [f64::MIN; P]);
-        let (mut vmin, mut vmax) = ([f64::MAX; P], [f64::MIN; P]);
-        let mut behind = false;
-        for i in 0..P {
-            let half = &self.axes[i + 1];
-            for axis in 0..3 {
-                for sign in [1.0, -1.0] {
-                    let a = sign * half[axis];
-                    let hx = centre[0][i] + m[(0, axis)] * a;
-                    let hy = centre[1][i] + m[(1, axis)] * a;
-                    let hz = centre[2][i] + m[(2, axis)] * a;
-                    behind |= hz <= 1e-6;
-                    let r = 1.0 / hz;
-                    let (u, v) = (hx * r, hy * r);
-                    // Plain comparisons, not f64::min/max (see
-                    // `ellipsoid_extent`).
-                    umin[i] = if u < umin[i] { u } else { umin[i] };
-                    umax[i] = if u > umax[i] { u } else { umax[i] };
-                    vmin[i] = if v < vmin[i] { v } else { vmin[i] };
-                    vmax[i] = if v > vmax[i] { v } else { vmax[i] };
-                }
-            }
-        }
-        let mut sizes = [0.0; 2 * P];
-        let mut empty = false;
-        for i in 0..P {
-            let (w, h) = (umax[i] - umin[i], vmax[i] - vmin[i]);
-            // Written to be false for NaN too.
-            empty |= !(w > 0.0 && h > 0.0);
-            sizes[i] = w;
-            sizes[P + i] = h;
-        }
-        if behind || empty {
-            return None;
-        }
-        ln_in_place(&mut sizes);
+        let axes: &[Vector3<f64>; P] = self.axes[1..].try_into().expect("2K + 1 points");
+        let [left, top, mut w, mut h] = ellipsoid_extents(camera, &centre, axes)?;
+        ln_in_place(&mut w);
+        ln_in_place(&mut h);
         let mut out = [*z0; BOX_SIGMA_COUNT];
         for i in 0..P {
-            out[i + 1] = Vector4::new(umin[i], vmin[i], sizes[i], sizes[P + i]);
+            out[i + 1] = Vector4::new(left[i], top[i], w[i], h[i]);
         }
         Some(out)
     }
