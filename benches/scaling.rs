@@ -33,9 +33,9 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 use nalgebra::{Matrix3, Vector3};
-use track::config::TrackerParams;
+use track::app::config::TrackerParams;
+use track::model::skeleton::Skeleton;
 use track::sim::{ring_cameras, simulate, SimConfig};
-use track::skeleton::Skeleton;
 use track::tracker::Tracker;
 
 const PEOPLE: [usize; 6] = [5, 10, 20, 50, 100, 200];

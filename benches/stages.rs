@@ -21,19 +21,19 @@ use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use nalgebra::{Matrix2, Vector2, Vector3};
-use track::associate::{associate, box_innovation, candidates, AssocParams, AssocScratch};
-use track::birth::BirthPrior;
-use track::config::TrackerParams;
-use track::frame::Frame;
-use track::lap;
-use track::measurement::BoxSigmaPoints;
-use track::motion::MotionModel;
+use track::app::config::TrackerParams;
+use track::model::frame::Frame;
+use track::model::skeleton::Skeleton;
+use track::numeric::lap;
 use track::sim::rng::Rng;
 use track::sim::{ring_cameras, simulate, SimConfig};
-use track::skeleton::Skeleton;
-use track::state::{Gaussian, Keypoint, KpMatrix, KpVector, Track, KIN_DIM, KP_DIM};
+use track::tracker::associate::{associate, box_innovation, candidates, AssocParams, AssocScratch};
+use track::tracker::birth::BirthPrior;
+use track::tracker::measurement::BoxSigmaPoints;
+use track::tracker::motion::MotionModel;
+use track::tracker::state::{Gaussian, Keypoint, KpMatrix, KpVector, Track, KIN_DIM, KP_DIM};
+use track::tracker::ukf::{UtParams, Weights};
 use track::tracker::Tracker;
-use track::ukf::{UtParams, Weights};
 use track::Camera;
 
 /// The tracker's defaults, so the stages see the same noise and gates.
@@ -114,7 +114,7 @@ fn stage_ukf(c: &mut Criterion) {
         b.iter_batched_ref(
             || kp.clone(),
             |k| {
-                assert!(track::update::update_keypoint(
+                assert!(track::tracker::update::update_keypoint(
                     k, &cams[0], z, &r, &kp_w, 13.8
                 ))
             },

@@ -19,10 +19,9 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use track::config::Config;
-use track::frame::Frame;
-use track::pipeline::{apply_camera_off, camera_off_schedule, detection_format, read_options};
-use track::tracker::Tracker;
+use track::app::config::Config;
+use track::app::source::{apply_camera_off, camera_off_schedule, detection_format, read_options};
+use track::model::frame::Frame;
 use track::{io, Camera};
 
 /// Project root: the configs' relative paths resolve against it.
@@ -71,7 +70,7 @@ fn load(config: &Path) -> track::Result<Sequence> {
 /// optimised away.
 fn run(seq: &Sequence, pool: &rayon::ThreadPool) -> usize {
     let cfg = &seq.cfg;
-    let mut tracker = Tracker::from_config(cfg, seq.cameras.clone());
+    let mut tracker = cfg.tracker(seq.cameras.clone());
     pool.install(|| seq.frames.iter().map(|f| tracker.step(f).len()).sum())
 }
 

@@ -22,10 +22,10 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use track::config::{CameraOff, Config, KeypointSpec};
+use track::app::config::{CameraOff, Config, KeypointSpec};
+use track::app::pipeline::{self, RunOptions};
 use track::eval::mot::{self, BoxRow, Distance};
 use track::eval::pose::{self, JointSet, PoseRow};
-use track::pipeline::{self, RunOptions};
 use track::sim::{self, rng::Rng};
 use track::{Camera, Frame, TrackEstimate};
 
@@ -110,12 +110,12 @@ fn load_config(name: &str) -> Res<Config> {
 /// The cameras and every frame of a config's detection files.
 fn load_sequence(cfg: &Config) -> Res<(Vec<Camera>, Vec<Frame>)> {
     let cameras = cfg.cameras.load(&cfg.source)?;
-    let format = pipeline::detection_format(cfg)?;
+    let format = track::app::source::detection_format(cfg)?;
     let frames = track::io::open_detections(
         format,
         &cfg.detections.paths,
         &cameras,
-        &pipeline::read_options(cfg),
+        &track::app::source::read_options(cfg),
     )?
     .collect::<track::Result<Vec<Frame>>>()?;
     Ok((cameras, frames))
@@ -362,13 +362,13 @@ fn miss_sim() -> Res<String> {
     .iter()
     .map(|s| s.to_string())
     .collect();
-    let mut cfg = track::demo::default_config(&overrides)?;
+    let mut cfg = track::app::demo::default_config(&overrides)?;
     let simc = cfg
         .simulation
         .clone()
         .ok_or("demo config without [simulation]")?;
-    let cameras = track::demo::cameras(&cfg)?;
-    let sc = track::demo::sim_config(&simc, cfg.tracker.fps);
+    let cameras = track::app::source::cameras(&cfg)?;
+    let sc = track::app::source::sim_config(&simc, cfg.tracker.fps);
     let mut frames = Vec::new();
     let mut truth = Vec::new();
     for sf in sim::simulate(&cameras, &sc) {
@@ -587,7 +587,7 @@ fn reconfig(out: &Path) -> Res<String> {
             ),
         ];
         let marks: Vec<i64> = bounds.iter().skip(1).map(|b| b.0).collect();
-        let svg = track::plot::lines_svg(
+        let svg = track::app::plot::lines_svg(
             &format!(
                 "{seq}: OSPA(2) over a {OSPA_WINDOW}-frame window; cameras on per part: {}",
                 on.iter()

@@ -4,7 +4,8 @@
 mod cli;
 
 use clap::Parser;
-use cli::{Cli, Command};
+use cli::args::{Cli, Command};
+use cli::commands;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
@@ -32,5 +33,3 @@ fn dispatch(cli: Cli) -> track::Result<()> {
         Some(Command::Cameras(args)) => commands::cameras(&args),
     }
 }
-
-mod commands;

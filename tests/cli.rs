@@ -10,8 +10,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+use track::model::skeleton::Skeleton;
 use track::sim::{ring_cameras, write_dataset, SimConfig};
-use track::skeleton::Skeleton;
 
 const BIN: &str = env!("CARGO_BIN_EXE_track");
 
@@ -552,8 +552,8 @@ fn demo_prints_scores() {
 
 #[test]
 fn demo_from_the_library() {
-    let cfg = track::demo::default_config(&["simulation.frames=30".into()]).unwrap();
-    let s = track::demo::run(&cfg, &Default::default()).unwrap();
+    let cfg = track::app::demo::default_config(&["simulation.frames=30".into()]).unwrap();
+    let s = track::app::demo::run(&cfg, &Default::default()).unwrap();
     assert_eq!(s.run.frames, 30);
     assert_eq!(s.scores.gt_ids, 6);
 }

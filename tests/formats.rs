@@ -7,8 +7,8 @@
 use std::path::{Path, PathBuf};
 
 use nalgebra::{Matrix3, Rotation3, Vector3};
-use track::camera::Distortion;
 use track::io::{self, CalibrationFormat, CalibrationOptions, DetectionFormat, ReadOptions};
+use track::model::camera::Distortion;
 use track::{Camera, Frame, Result, TrackEstimate};
 
 fn fixture(rel: &str) -> PathBuf {
@@ -197,7 +197,7 @@ fn fixture_calibrations_agree_and_broken_ones_name_the_field() {
     ] {
         let path = fixture(file);
         assert_eq!(
-            io::calibrations::detect_format(&path).unwrap(),
+            io::calibration::detect_format(&path).unwrap(),
             format,
             "{file}"
         );
@@ -355,7 +355,7 @@ fn one_camera_in_every_format_projects_the_same() {
     files.push((ani, CalibrationOptions::default()));
 
     // Panoptic: centimetres, y down (our z = -their y, our y = their z).
-    let axes = io::calibrations::parse_axes("x,z,-y").unwrap();
+    let axes = io::calibration::parse_axes("x,z,-y").unwrap();
     let rp = r * axes; // x_cam = R X_ours = R A X_file
     let tp = t * 100.0;
     let pan = dir.join("calibration_seq.json");
@@ -404,10 +404,10 @@ fn one_camera_in_every_format_projects_the_same() {
     };
     let far = io::load_calibration(&files[5].0, &opts).unwrap();
     assert!((far[0].centre - reference.centre * 1000.0).norm() < 1e-6);
-    let report = track::camera_report::report(&far);
+    let report = track::app::camera_report::report(&far);
     assert!(!report[0].warnings.is_empty());
     assert!(
-        track::camera_report::report(std::slice::from_ref(&reference))[0]
+        track::app::camera_report::report(std::slice::from_ref(&reference))[0]
             .warnings
             .is_empty()
     );
@@ -643,12 +643,12 @@ fn shelf_in_alphapose_and_easymocap_layouts_reads_the_same() {
         assert_same_frame(a, b, "easymocap");
     }
     // And the tracker makes the same tracks and poses of them.
-    let cfg = track::config::Config::load(
+    let cfg = track::app::config::Config::load(
         &Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/shelf.toml"),
     )
     .unwrap();
     let run = |frames: &[Frame]| -> Vec<Vec<track::TrackEstimate>> {
-        let mut tracker = track::tracker::Tracker::from_config(&cfg, cams.clone());
+        let mut tracker = cfg.tracker(cams.clone());
         frames.iter().map(|f| tracker.step(f)).collect()
     };
     let expected = run(&reference);
@@ -737,13 +737,13 @@ format = "mot"
 tracks = "t.txt"
 "#;
     let path = fixture("config.toml");
-    let cfg = track::config::Config::from_toml(text, &path).unwrap();
+    let cfg = track::app::config::Config::from_toml(text, &path).unwrap();
     assert_eq!(cfg.output.format, io::OutputFormat::Mot);
     assert_eq!(cfg.detections.frame_offset, 1);
     assert_eq!(cfg.cameras.format, Some(CalibrationFormat::Panoptic));
     let cams = cfg.cameras.load(&cfg.source).unwrap();
     assert!((cams[0].centre - Vector3::new(0.0, -5.0, 1.5)).norm() < 1e-9);
-    let opts = track::pipeline::read_options(&cfg);
+    let opts = track::app::source::read_options(&cfg);
     assert_eq!(
         (opts.frame_offset, opts.frame_rule),
         (1, io::FrameRule::Order)
@@ -760,7 +760,7 @@ tracks = "t.txt"
         ("format = \"mot\"", "format = \"motx\"", "format"),
         ("frame_offset = 1", "frame_ofset = 1", "frame_ofset"),
     ] {
-        let e = track::config::Config::from_toml(&text.replace(from, to), &path).unwrap_err();
+        let e = track::app::config::Config::from_toml(&text.replace(from, to), &path).unwrap_err();
         assert!(e.to_string().contains(key), "{e}");
     }
 }

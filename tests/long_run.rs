@@ -11,10 +11,10 @@
 //! No timing is asserted (the machine is shared and the tracker is being
 //! optimised); it finishes in a few seconds in the test profile.
 
-use track::config::TrackerParams;
-use track::frame::TrackEstimate;
+use track::app::config::TrackerParams;
+use track::model::frame::TrackEstimate;
+use track::model::skeleton::Skeleton;
 use track::sim::{ring_cameras, simulate, SimConfig};
-use track::skeleton::Skeleton;
 use track::tracker::Tracker;
 
 const FRAMES: usize = 100_000;

@@ -154,7 +154,7 @@ fn plot_draws_one_path_per_track_and_the_extras() {
     assert!(!ids.is_empty());
     let svg = std::fs::read_to_string(out.join("birds_eye.svg")).unwrap();
     assert_eq!(
-        polylines_of_width(&svg, track::plot::TRACK_WIDTH),
+        polylines_of_width(&svg, track::app::plot::TRACK_WIDTH),
         ids.len(),
         "one trajectory per track id"
     );

@@ -3,8 +3,8 @@
 
 use std::io::Cursor;
 use std::path::{Path, PathBuf};
+use track::app::progress::known_length;
 use track::io::{self, DetectionFormat, ReadOptions};
-use track::pipeline::known_length;
 
 fn fixture(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))

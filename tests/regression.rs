@@ -8,9 +8,9 @@
 //! and pass: the data is not part of the repository, and CI has it.
 
 use std::path::{Path, PathBuf};
-use track::config::Config;
+use track::app::config::Config;
+use track::app::pipeline::{self, RunOptions, RunSummary};
 use track::eval::{mot, pose};
-use track::pipeline::{self, RunOptions, RunSummary};
 
 fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -146,8 +146,8 @@ fn simulated_scenes_keep_their_accuracy() {
     ];
     for (overrides, mota, idf1) in cases {
         let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
-        let cfg = track::demo::default_config(&overrides).unwrap();
-        let s = track::demo::run(&cfg, &RunOptions::default())
+        let cfg = track::app::demo::default_config(&overrides).unwrap();
+        let s = track::app::demo::run(&cfg, &RunOptions::default())
             .unwrap()
             .scores;
         eprintln!("{overrides:?}: MOTA {:.2} IDF1 {:.2}", s.mota, s.idf1);

@@ -4,9 +4,9 @@
 use std::path::Path;
 
 use nalgebra::{Matrix3x4, Vector3};
+use track::model::skeleton::Skeleton;
 use track::sim::sensor::ellipsoid_box;
 use track::sim::{ring_cameras, simulate, write_dataset, SimConfig, SimFrame, Truth};
-use track::skeleton::Skeleton;
 use track::Camera;
 
 fn quiet(people: usize, frames: usize) -> SimConfig {

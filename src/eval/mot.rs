@@ -13,7 +13,7 @@ use serde::Serialize;
 
 use super::Field;
 use crate::error::{Error, Result};
-use crate::lap::Solver;
+use crate::numeric::lap::Solver;
 
 /// OSPA(2) cut-off used by [`evaluate`] for both protocols: `0.5 * (1 - GIoU)`
 /// never exceeds 1, and 1 m is the usual ground-plane cut-off for people.
@@ -531,7 +531,7 @@ fn id_true_positives(
     for (&(o, h), &count) in pair_frames {
         cost[gt_index[&o] * m + est_index[&h]] = -(count as f64);
     }
-    let assignment = crate::lap::solve(&cost, n, m);
+    let assignment = crate::numeric::lap::solve(&cost, n, m);
     assignment
         .iter()
         .enumerate()

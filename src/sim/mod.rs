@@ -20,10 +20,10 @@ use std::path::Path;
 use nalgebra::{Matrix3, Vector3};
 use serde::Serialize;
 
-use crate::camera::Camera;
 use crate::error::{Error, Result};
-use crate::frame::{Detection, Frame};
-use crate::skeleton::Skeleton;
+use crate::model::camera::Camera;
+use crate::model::frame::{Detection, Frame};
+use crate::model::skeleton::Skeleton;
 use rng::Rng;
 use scene::Scene;
 

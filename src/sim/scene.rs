@@ -11,7 +11,7 @@ use std::f64::consts::{PI, TAU};
 
 use super::rng::Rng;
 use super::{SimConfig, Truth};
-use crate::skeleton::{place, Skeleton, TEMPLATE_HEIGHT};
+use crate::model::skeleton::{place, Skeleton, TEMPLATE_HEIGHT};
 
 /// Ground-truth half extents across the body, as in CMC's ground truth.
 pub const HALF_WIDTH: f64 = 0.3;

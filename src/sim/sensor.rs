@@ -11,8 +11,8 @@ use nalgebra::Vector3;
 
 use super::rng::Rng;
 use super::{SimConfig, Truth};
-use crate::camera::Camera;
-use crate::frame::Detection;
+use crate::model::camera::Camera;
+use crate::model::frame::Detection;
 
 /// Drop a person whose box is covered more than this by nearer people.
 const MAX_COVERAGE: f64 = 0.6;

@@ -9,7 +9,7 @@
 use std::io::Cursor;
 use std::path::{Path, PathBuf};
 
-use track::config::Config;
+use track::app::config::Config;
 use track::eval::{mot, pose};
 use track::io::{self, DetectionFormat, ReadOptions};
 use track::{Camera, Error, Result};

@@ -1,0 +1,336 @@
+//! The parameter tree: one TOML file per sequence, with documented defaults,
+//! validated once at start-up.
+//!
+//! Unknown keys are errors (a typo must not silently fall back to a default).
+//! Relative paths resolve against the folder of the config file.
+
+mod inputs;
+mod output;
+mod simulation;
+
+pub use crate::model::area::Area;
+pub use crate::tracker::params::TrackerParams;
+pub use inputs::{CameraOff, CamerasConfig, CustomSkeleton, DetectionsConfig, KeypointSpec};
+pub use output::OutputConfig;
+pub use simulation::SimulationConfig;
+
+use crate::error::{Error, Result};
+use crate::model::camera::Camera;
+use crate::tracker::Tracker;
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// A whole run: inputs, outputs and tracker parameters.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    /// Calibration. Required unless `[simulation]` is given (which then
+    /// uses a ring of virtual cameras when `file` is left out).
+    #[serde(default)]
+    pub cameras: CamerasConfig,
+    /// Detection sources. `format` and `paths` are required unless
+    /// `[simulation]` is given, which generates the detections in memory.
+    #[serde(default)]
+    pub detections: DetectionsConfig,
+    /// Simulated input: the scene simulator replaces the detection files and
+    /// supplies the ground truth that the run is scored against.
+    #[serde(default)]
+    pub simulation: Option<SimulationConfig>,
+    /// Output files.
+    #[serde(default)]
+    pub output: OutputConfig,
+    /// Area of interest on the floor; detections whose floor point falls
+    /// outside are ignored (and counted). None: everywhere.
+    #[serde(default)]
+    pub area: Option<Area>,
+    /// Cameras switched off for frame ranges (reconfiguration experiments).
+    #[serde(default)]
+    pub camera_off: Vec<CameraOff>,
+    /// Tracker parameters.
+    #[serde(default)]
+    pub tracker: TrackerParams,
+    /// Folder of the config file; relative paths were resolved against it.
+    #[serde(skip)]
+    pub base: PathBuf,
+    /// Path of the config file itself (for error messages).
+    #[serde(skip)]
+    pub source: PathBuf,
+}
+
+impl Config {
+    /// A tracker for this config: its parameters, score threshold, area and
+    /// keypoint convention.
+    pub fn tracker(&self, cameras: Vec<Camera>) -> Tracker {
+        Tracker::new(
+            &self.tracker,
+            self.detections.min_score,
+            cameras,
+            self.area.clone(),
+        )
+        .with_skeleton(self.detections.keypoints.skeleton())
+    }
+
+    /// Reads, parses and validates a config file; relative paths are
+    /// resolved against its folder.
+    pub fn load(path: &Path) -> Result<Config> {
+        // Bad UTF-8 is the user's input (exit 2), not an I/O failure (exit 1).
+        let text = crate::io::read_text(path)?;
+        Config::from_toml(&text, path)
+    }
+
+    /// Parses and validates config text that came from `path`.
+    pub fn from_toml(text: &str, path: &Path) -> Result<Config> {
+        Config::from_toml_with(text, path, &[])
+    }
+
+    /// Like [`Config::load`], with `key=value` overrides (dotted keys, TOML
+    /// values, e.g. `tracker.tau_c=10`) applied before validation.
+    pub fn load_with(path: &Path, overrides: &[String]) -> Result<Config> {
+        // Bad UTF-8 is the user's input (exit 2), not an I/O failure (exit 1).
+        let text = crate::io::read_text(path)?;
+        Config::from_toml_with(&text, path, overrides)
+    }
+
+    /// Parses config text from `path`, applies `key=value` overrides, validates.
+    pub fn from_toml_with(text: &str, path: &Path, overrides: &[String]) -> Result<Config> {
+        let mut cfg: Config = if overrides.is_empty() {
+            toml::from_str(text).map_err(|e| toml_error(path, text, e))?
+        } else {
+            let mut table: toml::Table =
+                toml::from_str(text).map_err(|e| toml_error(path, text, e))?;
+            for o in overrides {
+                apply_override(&mut table, o)?;
+            }
+            table
+                .try_into()
+                .map_err(|e: toml::de::Error| Error::input(path, None, e.message().to_string()))?
+        };
+        cfg.source = path.to_path_buf();
+        cfg.base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        cfg.resolve_paths();
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    fn resolve_paths(&mut self) {
+        let base = self.base.clone();
+        let resolve = |p: &mut PathBuf| {
+            // An empty path means "not given" and must stay empty; `-` is
+            // standard input, not a file beside the config.
+            if p.is_relative() && !p.as_os_str().is_empty() && p.as_os_str() != "-" {
+                *p = base.join(&*p);
+            }
+        };
+        resolve(&mut self.cameras.file);
+        self.detections.paths.iter_mut().for_each(resolve);
+        if let Some(p) = self.output.tracks.as_mut() {
+            resolve(p);
+        }
+        if let Some(p) = self.output.poses.as_mut() {
+            resolve(p);
+        }
+    }
+
+    /// Checks every value once, naming the key that is wrong.
+    pub fn validate(&self) -> Result<()> {
+        let err = |key: &str, msg: &str| Err(Error::config(&self.source, key, msg));
+        if let Some(sim) = &self.simulation {
+            self.validate_simulated(sim)?;
+        } else {
+            if self.cameras.file.as_os_str().is_empty() {
+                return err(
+                    "cameras.file",
+                    "missing: name the calibration file (only a config with [simulation] may leave it out)",
+                );
+            }
+            if self.detections.format.is_empty() {
+                return err(
+                    "detections.format",
+                    "missing: give \"motchallenge\", \"openpose\", \"jsonl\", \"alphapose\", \"mmpose\" or \"easymocap\" (only a config with [simulation] may leave it out)",
+                );
+            }
+            if let Err(m) = self.detections.format.parse::<crate::io::DetectionFormat>() {
+                return err("detections.format", &m);
+            }
+            if self.detections.paths.is_empty() {
+                return err("detections.paths", "lists no file");
+            }
+        }
+        if let Err((k, m)) = self.cameras.options() {
+            return err(&k, &m);
+        }
+        if !(0.0..=1.0).contains(&self.detections.min_score) {
+            return err("detections.min_score", "must be in [0, 1]");
+        }
+        if let KeypointSpec::Named(n) = &self.detections.keypoints {
+            if !["body25", "coco17", "none"].contains(&n.as_str()) {
+                return err(
+                    "detections.keypoints",
+                    "must be \"body25\", \"coco17\", \"none\", a joint count, or { count, limbs, template }",
+                );
+            }
+        }
+        if let KeypointSpec::Custom(c) = &self.detections.keypoints {
+            inputs::validate_custom(c).or_else(|m| err("detections.keypoints", &m))?;
+        }
+        if let Some(area) = &self.area {
+            area.validate().or_else(|m| err("area", &m))?;
+        }
+        for (i, off) in self.camera_off.iter().enumerate() {
+            if off.to < off.from {
+                return err(&format!("camera_off[{i}].to"), "is before `from`");
+            }
+        }
+        self.tracker
+            .validate()
+            .or_else(|(k, m)| err(&format!("tracker.{k}"), &m))
+    }
+}
+
+impl Config {
+    /// With `[simulation]`, the simulator is the only detection source: a
+    /// file source as well would be silently ignored, so it is an error.
+    fn validate_simulated(&self, sim: &SimulationConfig) -> Result<()> {
+        let err = |key: &str, msg: &str| Err(Error::config(&self.source, key, msg));
+        let replaced = "conflicts with [simulation], which generates the detections: remove it";
+        if !self.detections.format.is_empty() {
+            return err("detections.format", replaced);
+        }
+        if !self.detections.paths.is_empty() {
+            return err("detections.paths", replaced);
+        }
+        if self.detections.keypoints != KeypointSpec::None {
+            return err(
+                "detections.keypoints",
+                "conflicts with [simulation]: set simulation.keypoints instead",
+            );
+        }
+        let has_file = !self.cameras.file.as_os_str().is_empty();
+        if has_file && sim.ring.is_some() {
+            return err(
+                "simulation.ring",
+                "conflicts with [cameras] file: give one or the other",
+            );
+        }
+        if !has_file && sim.area.len() != 2 {
+            return err(
+                "simulation.area",
+                "ring cameras surround [0, width] x [0, depth]: give area = [width, depth]",
+            );
+        }
+        sim.validate()
+            .or_else(|(k, m)| err(&format!("simulation.{k}"), &m))
+    }
+}
+
+/// Sets one dotted `key=value` in a TOML table; the value is parsed as TOML
+/// (so `3`, `true`, `[1, 2]`, `"text"`), or taken as a string if it is not.
+fn apply_override(table: &mut toml::Table, spec: &str) -> Result<()> {
+    let bad = |m: &str| Error::config("<command line>", spec, m);
+    let (key, value) = spec
+        .split_once('=')
+        .ok_or_else(|| bad("expected key=value"))?;
+    let value: toml::Value = toml::from_str::<toml::Table>(&format!("v = {value}"))
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| toml::Value::String(value.to_string()));
+    let parts: Vec<&str> = key.trim().split('.').collect();
+    let (last, parents) = parts.split_last().ok_or_else(|| bad("empty key"))?;
+    let mut t = table;
+    for p in parents {
+        t = t
+            .entry(p.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+            .as_table_mut()
+            .ok_or_else(|| bad(&format!("`{p}` is not a table")))?;
+    }
+    t.insert(last.to_string(), value);
+    Ok(())
+}
+
+/// Turns a TOML parse error into one naming file, line and the key.
+fn toml_error(path: &Path, text: &str, e: toml::de::Error) -> Error {
+    let line = e
+        .span()
+        .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1);
+    Error::input(path, line, e.message().to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MINIMAL: &str = r#"
+[cameras]
+file = "cams.json"
+[detections]
+format = "motchallenge"
+paths = ["a.txt", "/abs/b.txt"]
+"#;
+
+    #[test]
+    fn minimal_config_gets_defaults_and_resolved_paths() {
+        let cfg = Config::from_toml(MINIMAL, Path::new("/x/configs/c.toml")).unwrap();
+        assert_eq!(cfg.cameras.file, PathBuf::from("/x/configs/cams.json"));
+        assert_eq!(cfg.detections.paths[1], PathBuf::from("/abs/b.txt"));
+        assert_eq!(cfg.tracker, TrackerParams::default());
+        assert_eq!(cfg.detections.min_score, 0.5);
+    }
+
+    #[test]
+    fn unknown_key_is_an_error_with_its_line() {
+        let text = format!("{MINIMAL}[tracker]\ntau_cc = 3\n");
+        let e = Config::from_toml(&text, Path::new("c.toml")).unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.contains("tau_cc"), "{msg}");
+        assert!(msg.starts_with("c.toml:8:"), "{msg}");
+        assert_eq!(e.exit_code(), 2);
+    }
+
+    #[test]
+    fn out_of_range_value_names_the_key() {
+        let text = format!("{MINIMAL}[tracker]\ntau_g = -1\n");
+        let msg = Config::from_toml(&text, Path::new("c.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(msg.contains("tracker.tau_g"), "{msg}");
+    }
+
+    #[test]
+    fn custom_keypoint_convention_with_limbs_and_template() {
+        let text = format!(
+            "{MINIMAL}keypoints = {{ count = 3, limbs = [[0, 1], [1, 2]], template = [[0, 0, 1.6], [0, 0, 1.0], [0, 0, 0.1]] }}\n"
+        );
+        let cfg = Config::from_toml(&text, Path::new("c.toml")).unwrap();
+        let sk = cfg.detections.keypoints.skeleton().unwrap();
+        assert_eq!(sk.count(), 3);
+        assert_eq!(sk.limbs, vec![(0, 1), (1, 2)]);
+        assert_eq!(sk.template[0], [0.0, 0.0, 1.6]);
+        let bad = format!("{MINIMAL}keypoints = {{ count = 2, limbs = [[0, 2]] }}\n");
+        let msg = Config::from_toml(&bad, Path::new("c.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            msg.contains("detections.keypoints") && msg.contains("[0, 2]"),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn area_rectangle_and_polygon() {
+        let rect = Area {
+            x: Some([2.0, 6.0]),
+            y: None,
+            polygon: None,
+        };
+        assert!(rect.contains(3.0, 100.0));
+        assert!(!rect.contains(1.5, 1.0));
+        let tri = Area {
+            x: None,
+            y: None,
+            polygon: Some(vec![[0.0, 0.0], [4.0, 0.0], [0.0, 4.0]]),
+        };
+        assert!(tri.contains(1.0, 1.0));
+        assert!(!tri.contains(3.0, 3.0));
+    }
+}

@@ -1,0 +1,13 @@
+//! The application around the tracker: the config file, the frame source
+//! it names (files or the simulator), the batch pipeline and the stream
+//! mode, the self-scoring demo, plots and the camera report. The `track`
+//! binary's command line sits on top of this layer.
+
+pub mod camera_report;
+pub mod config;
+pub mod demo;
+pub mod pipeline;
+pub mod plot;
+pub mod progress;
+pub mod source;
+pub mod stream;

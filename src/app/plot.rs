@@ -1,0 +1,641 @@
+//! Pictures of a run (`track plot`): a bird's-eye view of every trajectory
+//! with the cameras and the area, an OSPA(2)-over-time chart against ground
+//! truth, and oblique 3D views of the skeletons in chosen frames.
+//!
+//! Drawing uses `plotters` with its SVG backend only: its bitmap backend
+//! needs a font rasteriser (system fonts or a bundled TTF) for any text, and
+//! SVG text is rendered by the viewer. Every file is written atomically.
+//!
+//! Each track is one `<polyline>` of stroke width [`TRACK_WIDTH`] in the
+//! bird's-eye view (nothing else there has that width), so a picture can be
+//! checked by counting.
+
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use plotters::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::eval::mot::{self, BoxRow};
+use crate::eval::pose::PoseRow;
+use crate::io::AtomicFile;
+use crate::model::camera::Camera;
+use crate::model::skeleton::Skeleton;
+
+/// Stroke width of estimated trajectories in the bird's-eye view.
+pub const TRACK_WIDTH: u32 = 2;
+/// Stroke width of the camera viewing-direction arrows.
+const ARROW_WIDTH: u32 = 3;
+/// Length of a camera's viewing-direction arrow on the floor, metres.
+const ARROW_LENGTH: f64 = 0.8;
+/// Font size of tick labels and axis descriptions (plotters' default, 12
+/// scaled down to ~9 px, is unreadable once a picture is shrunk to a page).
+const LABEL_SIZE: u32 = 15;
+
+/// What to draw; see [`run`].
+#[derive(Debug, Clone, Default)]
+pub struct PlotInput {
+    /// Estimated tracks (our tracks CSV or the MOT world layout).
+    pub tracks: Vec<BoxRow>,
+    /// Ground truth to overlay dashed.
+    pub gt: Option<Vec<BoxRow>>,
+    /// Estimated poses, for the skeleton views.
+    pub poses: Option<Vec<PoseRow>>,
+    /// The calibration: camera positions and viewing directions.
+    pub cameras: Vec<Camera>,
+    /// Floor area `[x0, x1, y0, y1]`, metres, drawn as a rectangle.
+    pub area: Option<[f64; 4]>,
+    /// Frames to draw skeletons for; empty means the middle pose frame.
+    pub frames: Vec<i64>,
+    /// Draw the OSPA(2)-over-time chart (needs `gt`).
+    pub ospa: bool,
+    /// OSPA(2) window in frames.
+    pub ospa_window: usize,
+}
+
+/// Draws everything `input` asks for into `out` (created if needed) and
+/// returns the files written: `birds_eye.svg`, then `ospa.svg` and
+/// `skeleton_<frame>.svg` when asked for.
+pub fn run(input: &PlotInput, out: &Path) -> Result<Vec<PathBuf>> {
+    let mut written = Vec::new();
+    let mut save = |name: String, svg: String| -> Result<()> {
+        let path = out.join(name);
+        let mut file = AtomicFile::create(&path)?;
+        file.write_all(svg.as_bytes())
+            .map_err(|e| Error::io(&path, e))?;
+        file.commit()?;
+        written.push(path);
+        Ok(())
+    };
+    save(
+        "birds_eye.svg".into(),
+        birds_eye_svg(
+            &input.tracks,
+            input.gt.as_deref(),
+            &input.cameras,
+            input.area,
+        )?,
+    )?;
+    if input.ospa {
+        let Some(gt) = &input.gt else {
+            return Err(Error::config(
+                "<command line>",
+                "--ospa",
+                "the OSPA(2) chart compares with ground truth: give --gt FILE",
+            ));
+        };
+        let window = input.ospa_window.max(1);
+        let series = mot::ospa2_per_frame(
+            gt,
+            &input.tracks,
+            mot::Distance::Giou,
+            mot::OSPA_CUTOFF,
+            window,
+        );
+        save("ospa.svg".into(), ospa_svg(&series, window)?)?;
+    }
+    if let Some(poses) = &input.poses {
+        let by_frame = poses_by_frame(poses);
+        let frames = if input.frames.is_empty() {
+            // Without a choice, one frame in the middle shows what poses look like.
+            let keys: Vec<i64> = by_frame.keys().copied().collect();
+            keys.get(keys.len() / 2).copied().into_iter().collect()
+        } else {
+            input.frames.clone()
+        };
+        for frame in frames {
+            let Some(people) = by_frame.get(&frame) else {
+                return Err(Error::config(
+                    "<command line>",
+                    "--frames",
+                    format!("frame {frame} has no poses"),
+                ));
+            };
+            save(
+                format!("skeleton_{frame}.svg"),
+                skeleton_svg(frame, people)?,
+            )?;
+        }
+    }
+    Ok(written)
+}
+
+/// Poses grouped by frame, then by id, joints in index order.
+type PosesByFrame = BTreeMap<i64, BTreeMap<u64, Vec<PoseRow>>>;
+
+fn poses_by_frame(poses: &[PoseRow]) -> PosesByFrame {
+    let mut map = PosesByFrame::new();
+    for p in poses {
+        map.entry(p.frame)
+            .or_default()
+            .entry(p.id)
+            .or_default()
+            .push(*p);
+    }
+    for people in map.values_mut() {
+        for joints in people.values_mut() {
+            joints.sort_by_key(|p| p.joint);
+        }
+    }
+    map
+}
+
+/// A colour per id, far from its neighbours: hues step by the golden angle
+/// so that consecutive ids never look alike.
+pub fn id_colour(id: u64) -> RGBColor {
+    let hue = (id as f64 * 0.618_033_988_75).fract();
+    let c = HSLColor(hue, 0.75, 0.42).to_rgba();
+    RGBColor(c.0, c.1, c.2)
+}
+
+fn draw_error<E: std::error::Error + Send + Sync>(e: DrawingAreaErrorKind<E>) -> Error {
+    Error::Internal(format!("drawing failed: {e}"))
+}
+
+/// Ranges `[x0, x1] x [y0, y1]` around `points`, padded, widened so that one
+/// metre is as long on both axes of a `w x h` plot.
+fn equal_aspect(points: &[(f64, f64)], w: f64, h: f64) -> ([f64; 2], [f64; 2]) {
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for &(x, y) in points
+        .iter()
+        .filter(|(x, y)| x.is_finite() && y.is_finite())
+    {
+        (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
+    }
+    if x0 > x1 {
+        (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
+    }
+    let pad = 0.05 * (x1 - x0).max(y1 - y0).max(1.0);
+    let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+    let (mut dx, mut dy) = (x1 - x0 + 2.0 * pad, y1 - y0 + 2.0 * pad);
+    if dx / dy < w / h {
+        dx = dy * w / h;
+    } else {
+        dy = dx * h / w;
+    }
+    (
+        [cx - dx / 2.0, cx + dx / 2.0],
+        [cy - dy / 2.0, cy + dy / 2.0],
+    )
+}
+
+/// Canvas height for `points` drawn `plot_w` pixels wide at equal aspect,
+/// plus `extra` pixels of labels and margins, within 400-900 pixels.
+fn fitting_height(points: &[(f64, f64)], plot_w: u32, extra: u32) -> u32 {
+    let span = |f: fn(&(f64, f64)) -> f64| {
+        let v = points.iter().map(f).filter(|v| v.is_finite());
+        let (lo, hi) = v.fold((f64::MAX, f64::MIN), |a, v| (a.0.min(v), a.1.max(v)));
+        if lo > hi {
+            1.0
+        } else {
+            (hi - lo).max(1e-3)
+        }
+    };
+    let ratio = (span(|p| p.1) + 1.0) / (span(|p| p.0) + 1.0);
+    ((plot_w as f64 * ratio) as u32 + extra).clamp(400, 900)
+}
+
+/// Trajectories of `rows` by id, in frame order.
+fn trajectories(rows: &[BoxRow]) -> BTreeMap<u64, Vec<(i64, f64, f64)>> {
+    let mut map: BTreeMap<u64, Vec<(i64, f64, f64)>> = BTreeMap::new();
+    for r in rows {
+        map.entry(r.id)
+            .or_default()
+            .push((r.frame, r.centre[0], r.centre[1]));
+    }
+    for t in map.values_mut() {
+        t.sort_by_key(|p| p.0);
+    }
+    map
+}
+
+/// The bird's-eye SVG: floor x right, y up, metres.
+pub fn birds_eye_svg(
+    tracks: &[BoxRow],
+    gt: Option<&[BoxRow]>,
+    cameras: &[Camera],
+    area: Option<[f64; 4]>,
+) -> Result<String> {
+    let w = 900u32;
+    let mut points: Vec<(f64, f64)> = tracks
+        .iter()
+        .chain(gt.unwrap_or(&[]))
+        .map(|r| (r.centre[0], r.centre[1]))
+        .collect();
+    points.extend(cameras.iter().map(|c| (c.centre.x, c.centre.y)));
+    if let Some([x0, x1, y0, y1]) = area {
+        points.extend([(x0, y0), (x1, y1)]);
+    }
+    // The canvas follows the scene's shape (within 400-900 px high) so that
+    // a wide room is not drawn in a square with empty bands; the plot area is
+    // the canvas less the label areas and margins below.
+    let h = fitting_height(&points, w - 80, 90);
+    let ([x0, x1], [y0, y1]) = equal_aspect(&points, (w - 80) as f64, (h - 90) as f64);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area();
+        root.fill(&WHITE).map_err(draw_error)?;
+        let caption = match gt {
+            Some(_) => "Trajectories (solid) and ground truth (dashed), floor plane",
+            None => "Trajectories, floor plane",
+        };
+        let mut chart = ChartBuilder::on(&root)
+            .caption(caption, ("sans-serif", 20))
+            .margin(10)
+            .x_label_area_size(35)
+            .y_label_area_size(45)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(draw_error)?;
+        chart
+            .configure_mesh()
+            .x_desc("x (m)")
+            .y_desc("y (m)")
+            .light_line_style(WHITE.mix(0.0))
+            .label_style(("sans-serif", LABEL_SIZE))
+            .axis_desc_style(("sans-serif", LABEL_SIZE))
+            .draw()
+            .map_err(draw_error)?;
+        if let Some([ax0, ax1, ay0, ay1]) = area {
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(ax0, ay0), (ax1, ay1)],
+                    BLACK.mix(0.06).filled(),
+                )))
+                .map_err(draw_error)?;
+        }
+        if let Some(gt) = gt {
+            // One polyline per person, dashed afterwards by `dash_gt`:
+            // plotters' own dashed series writes one element per dash, which
+            // made a 261-frame CMC picture 400 KB.
+            for (id, path) in trajectories(gt) {
+                let style = ShapeStyle::from(id_colour(id).mix(GT_OPACITY)).stroke_width(1);
+                chart
+                    .draw_series(std::iter::once(PathElement::new(
+                        path.iter().map(|p| (p.1, p.2)).collect::<Vec<_>>(),
+                        style,
+                    )))
+                    .map_err(draw_error)?;
+            }
+        }
+        for (id, path) in trajectories(tracks) {
+            let colour = id_colour(id);
+            let style = ShapeStyle::from(colour).stroke_width(TRACK_WIDTH);
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    path.iter().map(|p| (p.1, p.2)).collect::<Vec<_>>(),
+                    style,
+                )))
+                .map_err(draw_error)?;
+            // The id at the track's end says which line is which.
+            if let Some(&(_, x, y)) = path.last() {
+                chart
+                    .draw_series(std::iter::once(Text::new(
+                        id.to_string(),
+                        (x, y),
+                        ("sans-serif", 12).into_font().color(&colour),
+                    )))
+                    .map_err(draw_error)?;
+            }
+        }
+        for cam in cameras {
+            let (cx, cy) = (cam.centre.x, cam.centre.y);
+            let axis = cam.axis();
+            let flat = (axis.x * axis.x + axis.y * axis.y).sqrt();
+            chart
+                .draw_series(std::iter::once(Circle::new((cx, cy), 5, BLACK.filled())))
+                .map_err(draw_error)?;
+            // A camera looking straight down has no floor direction to show.
+            if flat > 1e-6 {
+                let (ux, uy) = (axis.x / flat, axis.y / flat);
+                let (tx, ty) = (cx + ARROW_LENGTH * ux, cy + ARROW_LENGTH * uy);
+                let head = 0.25 * ARROW_LENGTH;
+                let barb = |s: f64| {
+                    (
+                        tx - head * (ux * 0.87 - s * uy * 0.5),
+                        ty - head * (uy * 0.87 + s * ux * 0.5),
+                    )
+                };
+                let style = ShapeStyle::from(BLACK).stroke_width(ARROW_WIDTH);
+                chart
+                    .draw_series(std::iter::once(PathElement::new(
+                        vec![(cx, cy), (tx, ty), barb(1.0), (tx, ty), barb(-1.0)],
+                        style,
+                    )))
+                    .map_err(draw_error)?;
+            }
+            chart
+                .draw_series(std::iter::once(
+                    // Beside the dot, not on it.
+                    EmptyElement::at((cx, cy))
+                        + Text::new(cam.name.clone(), (8, -18), ("sans-serif", 15).into_font()),
+                ))
+                .map_err(draw_error)?;
+        }
+        root.present().map_err(draw_error)?;
+    }
+    Ok(dash_gt(&svg))
+}
+
+/// Opacity of the ground-truth lines in the bird's-eye view; no other
+/// polyline there has it, so [`dash_gt`] finds them by it.
+const GT_OPACITY: f64 = 0.65;
+
+/// Dashes the ground-truth polylines of a bird's-eye SVG (SVG's own
+/// `stroke-dasharray`, one element per line).
+fn dash_gt(svg: &str) -> String {
+    svg.replace(
+        &format!("<polyline fill=\"none\" opacity=\"{GT_OPACITY}\""),
+        &format!("<polyline fill=\"none\" opacity=\"{GT_OPACITY}\" stroke-dasharray=\"6 4\""),
+    )
+}
+
+/// OSPA(2) over time as a line chart, `series` as from
+/// [`mot::ospa2_per_frame`].
+pub fn ospa_svg(series: &[(i64, f64)], window: usize) -> Result<String> {
+    let (w, h) = (900u32, 400u32);
+    let first = series.first().map_or(0, |p| p.0);
+    let last = series.last().map_or(1, |p| p.0).max(first + 1);
+    let top = series
+        .iter()
+        .map(|p| p.1)
+        .filter(|v| v.is_finite())
+        .fold(mot::OSPA_CUTOFF, f64::max);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area();
+        root.fill(&WHITE).map_err(draw_error)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(
+                format!(
+                    "OSPA(2) over a {window}-frame window (GIoU, cut-off {})",
+                    mot::OSPA_CUTOFF
+                ),
+                ("sans-serif", 18),
+            )
+            .margin(10)
+            .x_label_area_size(35)
+            .y_label_area_size(45)
+            .build_cartesian_2d(first as f64..last as f64, 0.0..top)
+            .map_err(draw_error)?;
+        chart
+            .configure_mesh()
+            .x_desc("frame")
+            .y_desc("OSPA(2)")
+            .x_label_formatter(&|x| format!("{x:.0}"))
+            .label_style(("sans-serif", LABEL_SIZE))
+            .axis_desc_style(("sans-serif", LABEL_SIZE))
+            .draw()
+            .map_err(draw_error)?;
+        chart
+            .draw_series(LineSeries::new(
+                series
+                    .iter()
+                    .filter(|p| p.1.is_finite())
+                    .map(|&(t, v)| (t as f64, v)),
+                ShapeStyle::from(BLUE).stroke_width(2),
+            ))
+            .map_err(draw_error)?;
+        root.present().map_err(draw_error)?;
+    }
+    Ok(svg)
+}
+
+/// Colours of the series of [`lines_svg`], in order: distinct on white and
+/// for the common colour-vision deficiencies (blue, vermilion, green, purple).
+const SERIES_COLOURS: [RGBColor; 4] = [
+    RGBColor(0, 90, 181),
+    RGBColor(220, 50, 32),
+    RGBColor(0, 140, 70),
+    RGBColor(120, 60, 160),
+];
+
+/// A line chart of several named series over frames, with a legend and
+/// dotted vertical lines at the frames of `marks` (e.g. where a schedule
+/// changes). The y axis starts at 0 and reaches at least `y_min_top`.
+pub fn lines_svg(
+    caption: &str,
+    y_desc: &str,
+    series: &[(String, Vec<(i64, f64)>)],
+    marks: &[i64],
+    y_min_top: f64,
+) -> Result<String> {
+    let (w, h) = (900u32, 420u32);
+    let frames = series.iter().flat_map(|(_, s)| s.iter().map(|p| p.0));
+    let first = frames.clone().min().unwrap_or(0);
+    let last = frames.max().unwrap_or(1).max(first + 1);
+    let top = series
+        .iter()
+        .flat_map(|(_, s)| s.iter().map(|p| p.1))
+        .filter(|v| v.is_finite())
+        .fold(y_min_top, f64::max);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area();
+        root.fill(&WHITE).map_err(draw_error)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(caption, ("sans-serif", 18))
+            .margin(10)
+            .x_label_area_size(35)
+            .y_label_area_size(45)
+            .build_cartesian_2d(first as f64..last as f64, 0.0..top * 1.05)
+            .map_err(draw_error)?;
+        chart
+            .configure_mesh()
+            .x_desc("frame")
+            .y_desc(y_desc)
+            .x_label_formatter(&|x| format!("{x:.0}"))
+            .light_line_style(WHITE.mix(0.0))
+            .label_style(("sans-serif", LABEL_SIZE))
+            .axis_desc_style(("sans-serif", LABEL_SIZE))
+            .draw()
+            .map_err(draw_error)?;
+        for &m in marks {
+            chart
+                .draw_series(DashedLineSeries::new(
+                    [(m as f64, 0.0), (m as f64, top * 1.05)],
+                    4,
+                    4,
+                    ShapeStyle::from(BLACK.mix(0.5)).stroke_width(1),
+                ))
+                .map_err(draw_error)?;
+        }
+        for (k, (name, points)) in series.iter().enumerate() {
+            let colour = SERIES_COLOURS[k % SERIES_COLOURS.len()];
+            chart
+                .draw_series(LineSeries::new(
+                    points
+                        .iter()
+                        .filter(|p| p.1.is_finite())
+                        .map(|&(t, v)| (t as f64, v)),
+                    ShapeStyle::from(colour).stroke_width(2),
+                ))
+                .map_err(draw_error)?
+                .label(name.clone())
+                .legend(move |(x, y)| {
+                    PathElement::new(
+                        vec![(x, y), (x + 20, y)],
+                        ShapeStyle::from(colour).stroke_width(2),
+                    )
+                });
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK.mix(0.4))
+            .label_font(("sans-serif", 14))
+            .draw()
+            .map_err(draw_error)?;
+        root.present().map_err(draw_error)?;
+    }
+    Ok(svg)
+}
+
+/// Oblique (cabinet) projection: x to the right, z up, y receding at 45
+/// degrees at half scale; enough to read a pose without a 3D viewer.
+fn oblique(p: [f64; 3]) -> (f64, f64) {
+    let k = 0.5 * std::f64::consts::FRAC_1_SQRT_2;
+    (p[0] + k * p[1], p[2] + k * p[1])
+}
+
+/// The limbs to draw for a person with `count` joints.
+fn limbs_for(count: usize) -> Vec<(usize, usize)> {
+    match count {
+        25 => Skeleton::body25().limbs,
+        17 => Skeleton::coco17().limbs,
+        _ => Vec::new(),
+    }
+}
+
+/// One frame's skeletons, each person in its id's colour.
+pub fn skeleton_svg(frame: i64, people: &BTreeMap<u64, Vec<PoseRow>>) -> Result<String> {
+    let (w, h) = (700u32, 700u32);
+    let points: Vec<(f64, f64)> = people
+        .values()
+        .flatten()
+        .map(|p| oblique(p.position))
+        .collect();
+    let ([x0, x1], [y0, y1]) = equal_aspect(&points, (w - 80) as f64, (h - 90) as f64);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area();
+        root.fill(&WHITE).map_err(draw_error)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(
+                format!("Frame {frame}: 3D poses (oblique view)"),
+                ("sans-serif", 18),
+            )
+            .margin(10)
+            .x_label_area_size(35)
+            .y_label_area_size(45)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(draw_error)?;
+        chart
+            .configure_mesh()
+            .x_desc("x + y/(2√2) (m)")
+            .y_desc("z + y/(2√2) (m)")
+            .light_line_style(WHITE.mix(0.0))
+            .label_style(("sans-serif", LABEL_SIZE))
+            .axis_desc_style(("sans-serif", LABEL_SIZE))
+            .draw()
+            .map_err(draw_error)?;
+        for (&id, joints) in people {
+            let colour = id_colour(id);
+            let count = joints.iter().map(|p| p.joint + 1).max().unwrap_or(0);
+            let mut at = vec![None; count];
+            for p in joints {
+                at[p.joint] = Some(oblique(p.position));
+            }
+            for (a, b) in limbs_for(count) {
+                if let (Some(Some(pa)), Some(Some(pb))) = (at.get(a), at.get(b)) {
+                    chart
+                        .draw_series(std::iter::once(PathElement::new(
+                            vec![*pa, *pb],
+                            ShapeStyle::from(colour).stroke_width(2),
+                        )))
+                        .map_err(draw_error)?;
+                }
+            }
+            chart
+                .draw_series(joints.iter().map(|p| {
+                    let style = if p.observed {
+                        colour.filled()
+                    } else {
+                        // Predicted joints are hollow: they were not seen.
+                        ShapeStyle::from(colour).stroke_width(1)
+                    };
+                    Circle::new(oblique(p.position), 3, style)
+                }))
+                .map_err(draw_error)?;
+        }
+        root.present().map_err(draw_error)?;
+    }
+    Ok(svg)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn neighbouring_ids_get_different_colours() {
+        for id in 0..50 {
+            assert_ne!(id_colour(id), id_colour(id + 1));
+        }
+    }
+
+    #[test]
+    fn equal_aspect_keeps_metres_square() {
+        let ([x0, x1], [y0, y1]) = equal_aspect(&[(0.0, 0.0), (10.0, 2.0)], 800.0, 400.0);
+        assert!(((x1 - x0) / (y1 - y0) - 2.0).abs() < 1e-9);
+        assert!(x0 < 0.0 && x1 > 10.0 && y0 < 0.0 && y1 > 2.0);
+    }
+
+    #[test]
+    fn one_polyline_of_track_width_per_track() {
+        let row = |frame, id, x| BoxRow {
+            frame,
+            id,
+            centre: [x, 1.0, 0.9],
+            half: [0.3, 0.3, 0.9],
+        };
+        let tracks = vec![
+            row(1, 1, 0.0),
+            row(2, 1, 0.5),
+            row(1, 2, 3.0),
+            row(2, 2, 3.5),
+        ];
+        let svg = birds_eye_svg(&tracks, Some(&tracks), &[], Some([0.0, 4.0, 0.0, 2.0])).unwrap();
+        let needle = format!("stroke-width=\"{TRACK_WIDTH}\"");
+        let n = svg
+            .split("<polyline")
+            .skip(1)
+            .filter(|s| s.split("/>").next().unwrap_or("").contains(&needle))
+            .count();
+        assert_eq!(n, 2, "{svg}");
+        // Ground truth: one dashed polyline per person.
+        assert_eq!(svg.matches("stroke-dasharray").count(), 2, "{svg}");
+    }
+
+    #[test]
+    fn lines_svg_draws_one_line_per_series_with_a_legend() {
+        let a: Vec<(i64, f64)> = (1..=20).map(|t| (t, 0.1)).collect();
+        let b: Vec<(i64, f64)> = (1..=20).map(|t| (t, t as f64 / 20.0)).collect();
+        let series = vec![("baseline".to_string(), a), ("reconfigured".to_string(), b)];
+        let svg = lines_svg("test", "OSPA(2)", &series, &[10], 1.0).unwrap();
+        assert!(svg.contains("baseline") && svg.contains("reconfigured"));
+        let n = svg
+            .split("<polyline")
+            .skip(1)
+            .filter(|s| {
+                s.split("/>")
+                    .next()
+                    .unwrap_or("")
+                    .contains("stroke-width=\"2\"")
+            })
+            .count();
+        // Two series and their two legend samples.
+        assert_eq!(n, 4, "{svg}");
+    }
+}

@@ -1,0 +1,238 @@
+//! The frame source a config names, and the preparation every frame gets
+//! before the tracker sees it.
+//!
+//! A config's detections come from files in one of the readers' formats
+//! ([`crate::io::detections`]) or, with `[simulation]`, from the scene
+//! simulator ([`crate::sim`]); [`open`] gives either as one stream of frames
+//! with its cameras. The batch pipeline, the stream mode, `convert` and the
+//! demo all read through here, so a simulated scene behaves exactly as
+//! recorded input. Each frame is then undistorted, checked against the
+//! promised keypoint convention and switched off where `[[camera_off]]`
+//! says ([`prepare`]).
+
+use std::borrow::Cow;
+use std::path::Path;
+
+use crate::app::config::{Config, KeypointSpec, SimulationConfig};
+use crate::error::{Error, Result};
+use crate::io::{self, DetectionFormat, FrameStream, ReadOptions};
+use crate::model::camera::Camera;
+use crate::model::frame::Frame;
+use crate::model::skeleton::Skeleton;
+use crate::sim::{self, SimConfig};
+
+/// The cameras and frames of `cfg`: its detection files, or the simulated
+/// scene of its `[simulation]` section.
+pub fn open(cfg: &Config) -> Result<(Vec<Camera>, FrameStream)> {
+    if cfg.simulation.is_some() {
+        let (cameras, frames) = simulated_frames(cfg)?;
+        return Ok((cameras, Box::new(frames)));
+    }
+    let cameras = cfg.cameras.load(&cfg.source)?;
+    let format = detection_format(cfg)?;
+    let frames = io::open_detections(format, &cfg.detections.paths, &cameras, &read_options(cfg))?;
+    Ok((cameras, frames))
+}
+
+/// The path that names the input in errors about the sequence as a whole:
+/// the first detection path, or the config of a simulated scene.
+pub fn name(cfg: &Config) -> &Path {
+    match cfg.detections.paths.first() {
+        Some(p) if cfg.simulation.is_none() => p,
+        _ => &cfg.source,
+    }
+}
+
+/// `cfg` as the tracker must see it. A simulated config may not set
+/// `detections.keypoints` (the simulator owns the convention), so the
+/// tracker gets the simulator's convention here.
+pub fn tracked_config(cfg: &Config) -> Cow<'_, Config> {
+    match &cfg.simulation {
+        Some(s) if Skeleton::by_name(&s.keypoints).is_some() => {
+            let mut c = cfg.clone();
+            c.detections.keypoints = KeypointSpec::Named(s.keypoints.clone());
+            Cow::Owned(c)
+        }
+        _ => Cow::Borrowed(cfg),
+    }
+}
+
+/// Undistorts `frame`, checks its keypoint counts against the convention the
+/// config promises (`expected`), and switches off the scheduled cameras: the
+/// preparation every frame gets before the tracker.
+pub fn prepare(
+    frame: &mut Frame,
+    cameras: &[Camera],
+    expected: Option<usize>,
+    schedule: &[(usize, i64, i64)],
+    source: &Path,
+) -> Result<()> {
+    // Detections come in the real (distorted) image; the tracker's camera
+    // model is a pure pinhole, so undistort them first.
+    undistort_frame(frame, cameras);
+    check_keypoints(frame, expected, cameras, source)?;
+    apply_camera_off(frame, schedule);
+    Ok(())
+}
+
+/// The format named by the config.
+pub fn detection_format(cfg: &Config) -> Result<DetectionFormat> {
+    cfg.detections
+        .format
+        .parse()
+        .map_err(|e: String| Error::config(&cfg.source, "detections.format", e))
+}
+
+/// Reader options derived from the config.
+pub fn read_options(cfg: &Config) -> ReadOptions {
+    ReadOptions {
+        min_keypoints: cfg.detections.min_keypoints,
+        keypoint_min_score: cfg.tracker.keypoint_min_score,
+        frame_offset: cfg.detections.frame_offset,
+        frame_rule: cfg.detections.frame_rule,
+        ..ReadOptions::default()
+    }
+}
+
+/// Camera-off schedule as (camera index, from, to); unknown names are errors.
+pub fn camera_off_schedule(cfg: &Config, cameras: &[Camera]) -> Result<Vec<(usize, i64, i64)>> {
+    cfg.camera_off
+        .iter()
+        .enumerate()
+        .map(|(i, off)| {
+            let c = cameras
+                .iter()
+                .position(|c| c.name == off.camera)
+                .ok_or_else(|| {
+                    let names: Vec<&str> = cameras.iter().map(|c| c.name.as_str()).collect();
+                    Error::config(
+                        &cfg.source,
+                        format!("camera_off[{i}].camera"),
+                        format!(
+                            "no camera named `{}` (known: {})",
+                            off.camera,
+                            names.join(", ")
+                        ),
+                    )
+                })?;
+            Ok((c, off.from, off.to))
+        })
+        .collect()
+}
+
+/// Moves every detection of `frame` into its camera's ideal pinhole image
+/// ([`Camera::undistort_detection`]); cameras without distortion are
+/// untouched.
+pub fn undistort_frame(frame: &mut Frame, cameras: &[Camera]) {
+    for (cam, view) in cameras.iter().zip(frame.views.iter_mut()) {
+        if cam.distortion.is_none() {
+            continue;
+        }
+        for det in view.iter_mut().flatten() {
+            cam.undistort_detection(det);
+        }
+    }
+}
+
+/// Switches off the scheduled cameras in `frame`.
+pub fn apply_camera_off(frame: &mut Frame, schedule: &[(usize, i64, i64)]) {
+    for &(c, from, to) in schedule {
+        if (from..=to).contains(&frame.number) {
+            if let Some(v) = frame.views.get_mut(c) {
+                *v = None;
+            }
+        }
+    }
+}
+
+/// The cameras of `cfg`: its calibration file if it names one, else (with
+/// `[simulation]`) the simulator's ring.
+pub fn cameras(cfg: &Config) -> Result<Vec<Camera>> {
+    match &cfg.simulation {
+        Some(s) if cfg.cameras.file.as_os_str().is_empty() => {
+            let [x0, x1, y0, y1] = s.floor_area();
+            let ring = s.ring.unwrap_or(SimulationConfig::DEFAULT_RING);
+            Ok(sim::ring_cameras(ring, x1 - x0, y1 - y0))
+        }
+        _ => cfg.cameras.load(&cfg.source),
+    }
+}
+
+/// The simulator's settings for `sim` at `fps` frames per second. Outages
+/// are not included: the batch loop applies `[[camera_off]]` to any input.
+pub fn sim_config(sim: &SimulationConfig, fps: f64) -> SimConfig {
+    SimConfig {
+        people: sim.people,
+        frames: sim.frames,
+        seed: sim.seed,
+        fps,
+        miss: sim.miss,
+        false_positives: sim.false_positives,
+        box_noise: sim.box_noise,
+        keypoint_noise: sim.keypoint_noise,
+        skeleton: Skeleton::by_name(&sim.keypoints),
+        area: sim.floor_area(),
+        camera_off: Vec::new(),
+    }
+}
+
+/// The simulation of `cfg`, or a config error if it has no `[simulation]`.
+pub fn simulation_of(cfg: &Config) -> Result<(&SimulationConfig, SimConfig)> {
+    let s = cfg.simulation.as_ref().ok_or_else(|| {
+        Error::config(
+            &cfg.source,
+            "simulation",
+            "missing: this needs a [simulation] section",
+        )
+    })?;
+    let sc = sim_config(s, cfg.tracker.fps);
+    // Config validation covers these ranges; checking again keeps the
+    // simulator's panic on invalid settings unreachable from user input.
+    sc.validate()
+        .map_err(|(k, m)| Error::config(&cfg.source, format!("simulation.{k}"), m))?;
+    Ok((s, sc))
+}
+
+/// The simulated frames of `cfg` (detections only), with their cameras.
+pub fn simulated_frames(
+    cfg: &Config,
+) -> Result<(Vec<Camera>, impl Iterator<Item = Result<Frame>>)> {
+    let (_, sc) = simulation_of(cfg)?;
+    let cams = cameras(cfg)?;
+    let sim = sim::simulate(&cams, &sc);
+    Ok((cams, sim.map(|sf| Ok(sf.frame))))
+}
+
+/// Rejects a detection whose keypoint count contradicts
+/// `detections.keypoints`: the readers only check that the count is
+/// consistent, not that it is the convention the config promises.
+pub fn check_keypoints(
+    frame: &Frame,
+    expected: Option<usize>,
+    cameras: &[Camera],
+    source: &Path,
+) -> Result<()> {
+    let Some(k) = expected else { return Ok(()) };
+    for (cam, view) in cameras.iter().zip(&frame.views) {
+        let Some(dets) = view else { continue };
+        // Boxes without keypoints are allowed: a pose detector may fail on
+        // a person it still boxes.
+        if let Some(j) = dets
+            .iter()
+            .position(|d| !d.keypoints.is_empty() && d.keypoints.len() != k)
+        {
+            return Err(Error::input(
+                source,
+                None,
+                format!(
+                    "frame {}, camera `{}`, detection {j}: {} keypoints, but \
+                     detections.keypoints promises {k}",
+                    frame.number,
+                    cam.name,
+                    dets[j].keypoints.len()
+                ),
+            ));
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,172 @@
+//! Online mode: native JSON Lines in, one JSON line of tracks out per frame,
+//! written and flushed as soon as the frame is tracked.
+//!
+//! ```text
+//! {"frame": 12, "tracks": [{"id": 1, "centre": [x, y, z], "half": [hx, hy, hz], "keypoints": [[x, y, z, observed], ...]}], "latency_ms": 0.04}
+//! ```
+//!
+//! The reader completes frame N when the first line of a later frame, an end
+//! line `{"frame": N, "end": true}` or the end of the input arrives; a live
+//! source should send end lines so that no frame waits for the next one.
+//! `latency_ms` runs from the moment the reader hands the frame over to the
+//! moment its tracks are ready to write (tracker step included, reading
+//! and writing excluded).
+//! The estimates are those of a batch run on the same input, frame by frame.
+
+use std::io::{BufRead, Write};
+use std::path::Path;
+use std::time::Instant;
+
+use serde::Serialize;
+
+use crate::app::config::Config;
+use crate::app::source;
+use crate::error::{Error, Result};
+use crate::io;
+use crate::model::frame::TrackEstimate;
+
+/// Totals of a streaming run, for the summary line on stderr.
+#[derive(Debug, Clone, Serialize)]
+pub struct StreamSummary {
+    /// Frames tracked and written.
+    pub frames: usize,
+    /// Tracks born.
+    pub tracks_started: usize,
+    /// Mean per-frame latency (ms).
+    pub mean_latency_ms: f64,
+    /// 99th percentile of the per-frame latency (ms).
+    pub p99_latency_ms: f64,
+    /// Largest per-frame latency (ms).
+    pub max_latency_ms: f64,
+    /// The reader of the output went away before the input ended (a closed
+    /// pipe is how `| head` says "enough", not an error).
+    pub output_closed: bool,
+}
+
+/// One output line.
+#[derive(Serialize)]
+struct Line<'a> {
+    frame: i64,
+    tracks: Vec<TrackLine<'a>>,
+    latency_ms: f64,
+}
+
+#[derive(Serialize)]
+struct TrackLine<'a> {
+    id: u64,
+    centre: &'a [f64; 3],
+    half: &'a [f64; 3],
+    /// `[x, y, z, observed]` with `observed` 1 or 0, so every entry is a
+    /// plain number array.
+    keypoints: Vec<[f64; 4]>,
+}
+
+impl<'a> TrackLine<'a> {
+    fn new(e: &'a TrackEstimate) -> Self {
+        TrackLine {
+            id: e.id,
+            centre: &e.centre,
+            half: &e.half,
+            keypoints: e
+                .keypoints
+                .iter()
+                .map(|&([x, y, z], seen)| [x, y, z, f64::from(u8::from(seen))])
+                .collect(),
+        }
+    }
+}
+
+/// Tracks the native JSON Lines of `input` (named `input_name` in errors) with
+/// the cameras and parameters of `cfg`, writing one line per frame to `out`
+/// and flushing it at once. `[detections]` files and `[output]` are not
+/// used; with `[simulation]` the simulator's cameras are.
+///
+/// An input error ends the run with that error after every earlier frame's
+/// line has been written: a stream cannot take back what it sent.
+pub fn run<R, W>(cfg: &Config, input: R, input_name: &Path, out: &mut W) -> Result<StreamSummary>
+where
+    R: BufRead + Send + 'static,
+    W: Write,
+{
+    let cameras = source::cameras(cfg)?;
+    let schedule = source::camera_off_schedule(cfg, &cameras)?;
+    let expected = cfg.detections.keypoints.count();
+    let frames = io::frames_from_reader(input, input_name, &cameras);
+    let mut tracker = cfg.tracker(cameras);
+    let mut latencies = Vec::new();
+    let mut output_closed = false;
+    for frame in frames {
+        let mut frame = frame?;
+        let t0 = Instant::now();
+        source::prepare(
+            &mut frame,
+            tracker.cameras(),
+            expected,
+            &schedule,
+            input_name,
+        )?;
+        let estimates = tracker.step(&frame);
+        let mut line = Line {
+            frame: frame.number,
+            tracks: estimates.iter().map(TrackLine::new).collect(),
+            latency_ms: 0.0,
+        };
+        line.latency_ms = t0.elapsed().as_secs_f64() * 1e3;
+        latencies.push(line.latency_ms);
+        let mut text = serde_json::to_string(&line)
+            .map_err(|e| Error::Internal(format!("JSON encoding failed: {e}")))?;
+        text.push('\n');
+        match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => {
+                output_closed = true;
+                break;
+            }
+            Err(e) => return Err(Error::io("<stdout>", e)),
+        }
+    }
+    Ok(summarise(
+        &mut latencies,
+        tracker.stats().tracks_started,
+        output_closed,
+    ))
+}
+
+fn summarise(latencies: &mut [f64], tracks_started: usize, output_closed: bool) -> StreamSummary {
+    let n = latencies.len();
+    latencies.sort_by(f64::total_cmp);
+    // Nearest-rank percentile: the smallest latency that at least 99% of
+    // the frames did not exceed.
+    let p99 = match n {
+        0 => 0.0,
+        _ => latencies[((0.99 * n as f64).ceil() as usize).clamp(1, n) - 1],
+    };
+    StreamSummary {
+        frames: n,
+        tracks_started,
+        mean_latency_ms: if n == 0 {
+            0.0
+        } else {
+            latencies.iter().sum::<f64>() / n as f64
+        },
+        p99_latency_ms: p99,
+        max_latency_ms: latencies.last().copied().unwrap_or(0.0),
+        output_closed,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percentile_is_nearest_rank() {
+        let mut v: Vec<f64> = (1..=200).map(f64::from).collect();
+        let s = summarise(&mut v, 0, false);
+        assert_eq!(s.p99_latency_ms, 198.0);
+        assert_eq!(s.max_latency_ms, 200.0);
+        assert_eq!(s.mean_latency_ms, 100.5);
+        assert_eq!(summarise(&mut [], 0, false).p99_latency_ms, 0.0);
+        assert_eq!(summarise(&mut [3.0], 0, false).p99_latency_ms, 3.0);
+    }
+}

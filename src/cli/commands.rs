@@ -1,0 +1,322 @@
+//! One function per subcommand: turn CLI arguments into library calls and
+//! print the results.
+
+use crate::cli::args::PlotArgs;
+use crate::cli::args::{
+    CamerasArgs, ConvertArgs, DemoArgs, DistanceArg, EvalArgs, EvalPoseArgs, JointsArg, RunArgs,
+    SimulateArgs, StreamArgs,
+};
+use std::io::{BufReader, Write};
+use std::path::Path;
+use track::app::config::{Config, SimulationConfig};
+use track::app::demo::{self, DemoSummary};
+use track::app::pipeline::{self, RunOptions, RunSummary};
+use track::app::{source, stream};
+use track::eval::{mot, pose};
+use track::{sim, Camera, Error, Result};
+
+/// `track run`.
+pub fn run(args: &RunArgs) -> Result<()> {
+    let Some(path) = &args.config else {
+        return Err(Error::Config {
+            path: "<command line>".into(),
+            key: "--config".into(),
+            message:
+                "no config file given (try `track --config configs/cmc1.toml`, or `track --help`)"
+                    .into(),
+        });
+    };
+    let mut cfg = Config::load_with(path, &args.set)?;
+    if let Some(t) = &args.tracks {
+        cfg.output.tracks = Some(t.clone());
+    }
+    if let Some(p) = &args.poses {
+        cfg.output.poses = Some(p.clone());
+    }
+    let opts = RunOptions {
+        progress: !args.quiet,
+    };
+    if cfg.simulation.is_some() {
+        let summary = demo::run(&cfg, &opts)?;
+        return report_demo(path, &summary, args.json, args.quiet);
+    }
+    let summary = pipeline::run(&cfg, &opts)?;
+    if !args.quiet {
+        summary_line(path, &summary);
+    }
+    if args.json {
+        print_out(&json(&summary)?)?;
+    }
+    Ok(())
+}
+
+/// `track demo`: the built-in simulated scene.
+pub fn demo(args: &DemoArgs) -> Result<()> {
+    let mut cfg = demo::default_config(&args.set)?;
+    if let Some(t) = &args.tracks {
+        cfg.output.tracks = Some(t.clone());
+    }
+    if let Some(p) = &args.poses {
+        cfg.output.poses = Some(p.clone());
+    }
+    let opts = RunOptions {
+        progress: !args.quiet,
+    };
+    let summary = demo::run(&cfg, &opts)?;
+    report_demo(
+        Path::new(demo::DEFAULT_CONFIG_NAME),
+        &summary,
+        args.json,
+        args.quiet,
+    )
+}
+
+fn summary_line(path: &Path, s: &RunSummary) {
+    eprintln!(
+        "{}: {} frames, {} tracks started, {} output; tracker {:.3} s ({:.0} frames/s)",
+        path.display(),
+        s.frames,
+        s.tracks_started,
+        s.tracks_output,
+        s.tracker_seconds,
+        s.fps_tracker
+    );
+}
+
+/// Scores go to stdout (they are the result); the run's line to stderr.
+fn report_demo(path: &Path, s: &DemoSummary, as_json: bool, quiet: bool) -> Result<()> {
+    if !quiet {
+        summary_line(path, &s.run);
+    }
+    if as_json {
+        print_out(&json(s)?)
+    } else {
+        print_out(&mot::format_table(&s.scores))
+    }
+}
+
+/// `track simulate`.
+pub fn simulate(args: &SimulateArgs) -> Result<()> {
+    let flag = |key: &str, msg: String| Error::config("<command line>", key, msg);
+    let area = parse_area(&args.area).map_err(|m| flag("--area", m))?;
+    let cameras: Vec<Camera> = match (&args.cameras, args.ring) {
+        (Some(file), _) => track::io::load_cameras(file)?,
+        (None, Some(n)) => {
+            if n == 0 {
+                return Err(flag("--ring", "must be at least 1".into()));
+            }
+            if area.len() != 2 {
+                return Err(flag(
+                    "--area",
+                    "ring cameras surround [0, W] x [0, D]: give WxD".into(),
+                ));
+            }
+            sim::ring_cameras(n, area[0], area[1])
+        }
+        (None, None) => return Err(flag("--cameras", "give --cameras FILE or --ring N".into())),
+    };
+    let spec = SimulationConfig {
+        people: args.people,
+        frames: args.frames,
+        seed: args.seed,
+        ring: args.ring,
+        area,
+        keypoints: args.keypoints.name().into(),
+        miss: args.miss,
+        false_positives: args.false_positives,
+        box_noise: args.box_noise,
+        keypoint_noise: args.keypoint_noise,
+    };
+    spec.validate()
+        .map_err(|(k, m)| flag(&format!("--{}", k.replace('_', "-")), m))?;
+    if !(args.fps.is_finite() && args.fps > 0.0) {
+        return Err(flag("--fps", format!("must be positive, got {}", args.fps)));
+    }
+    let mut cfg = source::sim_config(&spec, args.fps);
+    for text in &args.camera_off {
+        cfg.camera_off
+            .push(parse_camera_off(text, &cameras).map_err(|m| flag("--camera-off", m))?);
+    }
+    sim::write_dataset(&cameras, &cfg, &args.out)?;
+    eprintln!(
+        "{}: {} frames of {} people in {} cameras; run it with `track --config {}`",
+        args.out.display(),
+        args.frames,
+        args.people,
+        cameras.len(),
+        args.out.join("config.toml").display()
+    );
+    Ok(())
+}
+
+/// `WxD` or `X0,X1,Y0,Y1`.
+fn parse_area(text: &str) -> std::result::Result<Vec<f64>, String> {
+    let parts: Vec<&str> = if text.contains('x') {
+        text.split('x').collect()
+    } else {
+        text.split(',').collect()
+    };
+    let values: Vec<f64> = parts
+        .iter()
+        .map(|p| p.trim().parse::<f64>())
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|_| format!("`{text}` is not WxD or X0,X1,Y0,Y1 (metres)"))?;
+    match values.len() {
+        2 | 4 => Ok(values),
+        _ => Err(format!("`{text}` is not WxD or X0,X1,Y0,Y1 (metres)")),
+    }
+}
+
+/// `NAME:FROM-TO` -> (camera index, from, to).
+fn parse_camera_off(
+    text: &str,
+    cameras: &[Camera],
+) -> std::result::Result<(usize, i64, i64), String> {
+    let bad = || format!("`{text}` is not NAME:FROM-TO (e.g. Cam_2:100-180)");
+    let (name, range) = text.rsplit_once(':').ok_or_else(bad)?;
+    let (from, to) = range.split_once('-').ok_or_else(bad)?;
+    let (from, to): (i64, i64) = (
+        from.trim().parse().map_err(|_| bad())?,
+        to.trim().parse().map_err(|_| bad())?,
+    );
+    if to < from {
+        return Err(format!("`{text}`: the range ends before it starts"));
+    }
+    let index = cameras.iter().position(|c| c.name == name).ok_or_else(|| {
+        let names: Vec<&str> = cameras.iter().map(|c| c.name.as_str()).collect();
+        format!("no camera named `{name}` (known: {})", names.join(", "))
+    })?;
+    Ok((index, from, to))
+}
+
+/// `track stream`.
+pub fn stream(args: &StreamArgs) -> Result<()> {
+    let cfg = Config::load_with(&args.config, &args.set)?;
+    let input = BufReader::new(std::io::stdin());
+    let mut out = std::io::stdout().lock();
+    let s = stream::run(&cfg, input, Path::new("<stdin>"), &mut out)?;
+    if !args.quiet {
+        eprintln!(
+            "stream: {} frames, {} tracks started; latency per frame mean {:.3} ms, p99 {:.3} ms, max {:.3} ms{}",
+            s.frames,
+            s.tracks_started,
+            s.mean_latency_ms,
+            s.p99_latency_ms,
+            s.max_latency_ms,
+            if s.output_closed { " (output closed early)" } else { "" }
+        );
+    }
+    Ok(())
+}
+
+/// `track eval`.
+pub fn eval(args: &EvalArgs) -> Result<()> {
+    let gt = mot::read_boxes(&args.gt)?;
+    let est = mot::read_boxes(&args.tracks)?;
+    let (distance, default) = match args.distance {
+        DistanceArg::Giou => (mot::Distance::Giou, 0.5),
+        DistanceArg::Ground => (mot::Distance::Ground, 1.0),
+    };
+    let scores = mot::evaluate(&gt, &est, distance, args.threshold.unwrap_or(default));
+    if args.json {
+        print_out(&json(&scores)?)
+    } else {
+        print_out(&mot::format_table(&scores))
+    }
+}
+
+/// `track eval-pose`.
+pub fn eval_pose(args: &EvalPoseArgs) -> Result<()> {
+    if args.protocol != "shelf" {
+        return Err(Error::Config {
+            path: "<command line>".into(),
+            key: "--protocol".into(),
+            message: format!("unknown protocol `{}` (known: shelf)", args.protocol),
+        });
+    }
+    let gt = pose::read_poses(&args.gt)?;
+    let est = pose::read_poses(&args.poses)?;
+    let joints = match args.joints {
+        JointsArg::Body25 => pose::JointSet::Body25,
+        JointsArg::Coco17 => pose::JointSet::Coco17,
+        JointsArg::Shelf15 => pose::JointSet::Shelf15,
+    };
+    let scores = pose::evaluate_shelf(&gt, &est, joints);
+    if args.json {
+        print_out(&json(&scores)?)
+    } else {
+        print_out(&pose::format_table(&scores))
+    }
+}
+
+/// `track convert`.
+pub fn convert(args: &ConvertArgs) -> Result<()> {
+    let cfg = Config::load(&args.config)?;
+    let n = pipeline::convert(&cfg, &args.out)?;
+    eprintln!("{}: {n} frames written", args.out.display());
+    Ok(())
+}
+
+/// `track cameras`: the calibration sanity report (warnings do not fail).
+pub fn cameras(args: &CamerasArgs) -> Result<()> {
+    let cfg = Config::load_with(&args.config, &args.set)?;
+    let cameras = source::cameras(&cfg)?;
+    let reports = track::app::camera_report::report(&cameras);
+    if args.json {
+        print_out(&json(&reports)?)
+    } else {
+        print_out(&track::app::camera_report::format_report(&reports))
+    }
+}
+
+/// Writes to stdout; a closed pipe (`track eval | head -1`) is not an error,
+/// unlike `print!`, which would panic.
+/// A missing final newline is added (the tables come without one).
+fn print_out(text: &str) -> Result<()> {
+    let mut out = std::io::stdout().lock();
+    let newline: &[u8] = if text.ends_with('\n') { b"" } else { b"\n" };
+    let written = out
+        .write_all(text.as_bytes())
+        .and_then(|()| out.write_all(newline))
+        .and_then(|()| out.flush());
+    match written {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(Error::io("<stdout>", e)),
+        _ => Ok(()),
+    }
+}
+
+fn json<T: serde::Serialize>(v: &T) -> Result<String> {
+    serde_json::to_string(v).map_err(|e| Error::Internal(format!("JSON encoding failed: {e}")))
+}
+
+/// `track plot`: SVG pictures of a run.
+pub fn plot(args: &PlotArgs) -> Result<()> {
+    let area = match &args.area {
+        None => None,
+        Some(text) => match parse_area(text) {
+            Ok(v) if v.len() == 4 => Some([v[0], v[1], v[2], v[3]]),
+            Ok(_) => {
+                return Err(Error::config(
+                    "<command line>",
+                    "--area",
+                    format!("`{text}` is not X0,X1,Y0,Y1 (metres)"),
+                ))
+            }
+            Err(m) => return Err(Error::config("<command line>", "--area", m)),
+        },
+    };
+    let input = track::app::plot::PlotInput {
+        tracks: mot::read_boxes(&args.tracks)?,
+        gt: args.gt.as_deref().map(mot::read_boxes).transpose()?,
+        poses: args.poses.as_deref().map(pose::read_poses).transpose()?,
+        cameras: track::io::load_cameras(&args.cameras)?,
+        area,
+        frames: args.frames.clone(),
+        ospa: args.ospa,
+        ospa_window: args.window,
+    };
+    for path in track::app::plot::run(&input, &args.out)? {
+        eprintln!("{}", path.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,390 @@
+//! What the detection readers share: the reader options, frame numbering
+//! (offsets, numbered files in a folder), grouping whole-file readers'
+//! detections into frames, keypoint people as boxes, and the checks of a
+//! box or a keypoint list.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::io::files::first_path;
+use crate::model::camera::Camera;
+use crate::model::frame::{Detection, Frame};
+
+/// How keypoint-only detections become boxes, and which people are kept.
+///
+/// The defaults are chosen for OpenPose BODY_25 (see [`ReadOptions::default`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ReadOptions {
+    /// OpenPose (and any keypoint-only source): people with fewer found
+    /// keypoints are dropped.
+    pub min_keypoints: usize,
+    /// Padding above the keypoint extent box, as a fraction of its height.
+    pub pad_top: f64,
+    /// Padding below the keypoint extent box, as a fraction of its height.
+    pub pad_bottom: f64,
+    /// Padding on each side of the keypoint extent box, as a fraction of its
+    /// width.
+    pub pad_side: f64,
+    /// Keypoints with score below this count as not found when building the
+    /// box (a score of 0 is never found, whatever this is).
+    pub keypoint_min_score: f64,
+    /// AlphaPose, MMPose, EasyMocap: added to every frame number read, e.g.
+    /// 1 to number MMPose's 0-based `frame_id` like 1-based sources.
+    pub frame_offset: i64,
+    /// AlphaPose: how a frame number comes from `image_id`.
+    pub frame_rule: FrameRule,
+}
+
+/// How AlphaPose's `image_id` becomes a frame number.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FrameRule {
+    /// The last run of decimal digits in the name without its extension
+    /// (`000300.jpg` -> 300, `cam2_frame12.png` -> 12); an integer id is
+    /// taken as it is. A name without digits is an error.
+    #[default]
+    Digits,
+    /// The 0-based position of the id among the file's distinct ids in
+    /// order of first appearance (for names that carry no frame number).
+    Order,
+}
+
+impl Default for ReadOptions {
+    /// - `min_keypoints = 5`: fewer points are usually a stray limb or a
+    ///   half-assembled person, and give a box of unreliable height.
+    /// - `pad_top = 0.10`: the highest BODY_25 points are the eyes and ears;
+    ///   the top of the skull is about half a head (6-8 % of the extent)
+    ///   above them, rounded up so a box is not shorter than the person.
+    /// - `pad_bottom = 0.03`: BODY_25 has heel and toe points that sit almost
+    ///   on the sole; the bottom edge is the foot point projected onto the
+    ///   floor, so padding more would push people below the floor. (Sources
+    ///   without feet, where the ankle is lowest, want about 0.05.)
+    /// - `pad_side = 0.10`: shoulders and hips are joint centres; the body's
+    ///   outline and the arms' flesh lie outside them.
+    /// - `keypoint_min_score = 0.1`: OpenPose's own part-grouping threshold;
+    ///   weaker peaks are often on the background and would stretch the box.
+    fn default() -> Self {
+        ReadOptions {
+            min_keypoints: 5,
+            pad_top: 0.10,
+            pad_bottom: 0.03,
+            pad_side: 0.10,
+            keypoint_min_score: 0.1,
+            frame_offset: 0,
+            frame_rule: FrameRule::Digits,
+        }
+    }
+}
+
+impl ReadOptions {
+    /// Checks the ranges; on failure returns the offending field name and
+    /// what is allowed, so the caller can report it against its config file.
+    pub fn validate(&self) -> std::result::Result<(), (&'static str, String)> {
+        for (key, v) in [
+            ("pad_top", self.pad_top),
+            ("pad_bottom", self.pad_bottom),
+            ("pad_side", self.pad_side),
+        ] {
+            if !(v.is_finite() && (0.0..=10.0).contains(&v)) {
+                return Err((key, format!("{v} is not a fraction in [0, 10]")));
+            }
+        }
+        let s = self.keypoint_min_score;
+        if !(s.is_finite() && s >= 0.0) {
+            return Err((
+                "keypoint_min_score",
+                format!("{s} is not a finite non-negative score"),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// A stream of frames in increasing frame order, one `Frame` per time step,
+/// `views.len() == cameras.len()`. After the first `Err` the stream ends.
+pub type FrameStream = Box<dyn Iterator<Item = Result<Frame>> + Send>;
+
+/// One camera's detections grouped by frame number.
+pub(crate) type ByFrame = std::collections::BTreeMap<i64, Vec<Detection>>;
+
+/// A stream over the union of the frame numbers of whole-file readers, in
+/// which every camera is on (these formats cannot say "camera off": a frame
+/// without entries is a frame in which the detector found nobody).
+pub(crate) fn grouped_stream(mut per_camera: Vec<ByFrame>) -> FrameStream {
+    let mut numbers: Vec<i64> = per_camera.iter().flat_map(|m| m.keys().copied()).collect();
+    numbers.sort_unstable();
+    numbers.dedup();
+    Box::new(numbers.into_iter().map(move |number| {
+        let views = per_camera
+            .iter_mut()
+            .map(|m| Some(m.remove(&number).unwrap_or_default()))
+            .collect();
+        Ok(Frame { number, views })
+    }))
+}
+
+/// The last run of decimal digits in `name` (without its extension):
+/// `None` when it has none, `Some(Err)` when it overflows.
+pub(crate) fn last_digits(name: &str) -> Option<std::result::Result<i64, String>> {
+    let stem = match name.rfind('.') {
+        Some(i) if i > 0 => &name[..i],
+        _ => name,
+    };
+    let end = stem.rfind(|c: char| c.is_ascii_digit())? + 1;
+    let start = stem[..end]
+        .rfind(|c: char| !c.is_ascii_digit())
+        .map_or(0, |i| i + 1);
+    Some(
+        stem[start..end]
+            .parse::<i64>()
+            .map_err(|_| format!("frame number `{}` is too large", &stem[start..end])),
+    )
+}
+
+/// Adds the configured offset to a frame number, failing on overflow.
+pub(crate) fn offset_frame(number: i64, opts: &ReadOptions) -> std::result::Result<i64, String> {
+    number.checked_add(opts.frame_offset).ok_or_else(|| {
+        format!(
+            "frame {number} + frame_offset {} overflows",
+            opts.frame_offset
+        )
+    })
+}
+
+/// Checks `[x, y, score]` keypoints for finiteness and the sequence-wide
+/// count; `first` remembers the first count and where it came from.
+pub(crate) fn check_keypoints(
+    kps: &[[f64; 3]],
+    first: &mut Option<(usize, String)>,
+    here: &str,
+) -> std::result::Result<(), String> {
+    if let Some(j) = kps.iter().position(|k| !k.iter().all(|v| v.is_finite())) {
+        return Err(format!("keypoint {j} is not finite"));
+    }
+    match first {
+        None => *first = Some((kps.len(), here.to_string())),
+        Some((k, at)) if *k != kps.len() => {
+            return Err(format!(
+            "has {} keypoints, but {at} has {k}: the count must be the same for the whole sequence",
+            kps.len()
+        ))
+        }
+        Some(_) => {}
+    }
+    Ok(())
+}
+
+/// Checks that one path was given per camera, naming both counts.
+pub(crate) fn check_one_path_per_camera(
+    paths: &[PathBuf],
+    cameras: &[Camera],
+    what: &str,
+) -> Result<()> {
+    if paths.len() == cameras.len() {
+        return Ok(());
+    }
+    let names: Vec<&str> = cameras.iter().map(|c| c.name.as_str()).collect();
+    Err(Error::input(
+        first_path(paths),
+        None,
+        format!(
+            "{} {what} given for {} cameras ({}): give one per camera, in calibration order",
+            paths.len(),
+            cameras.len(),
+            names.join(", ")
+        ),
+    ))
+}
+
+/// Validates a box `[left, top, width, height]`; the message names `field`.
+pub(crate) fn check_box(b: &[f64; 4], field: &str) -> std::result::Result<(), String> {
+    if let Some(i) = b.iter().position(|v| !v.is_finite()) {
+        let part = ["left", "top", "width", "height"][i];
+        return Err(format!("{field}: {part} is {} (not finite)", b[i]));
+    }
+    if b[2] <= 0.0 || b[3] <= 0.0 {
+        return Err(format!(
+            "{field}: width {} and height {} must both be positive",
+            b[2], b[3]
+        ));
+    }
+    Ok(())
+}
+
+/// Lists the files ending in `suffix` of one folder by frame number (last
+/// digits of the name plus the offset); `what` says what the folder should
+/// be, for the error when it is empty.
+pub fn list_numbered(
+    dir: &Path,
+    suffix: &str,
+    opts: &ReadOptions,
+    what: &str,
+) -> Result<BTreeMap<i64, PathBuf>> {
+    if !dir.is_dir() {
+        if !dir.exists() {
+            return Err(Error::io(
+                dir,
+                std::io::Error::new(std::io::ErrorKind::NotFound, "no such folder"),
+            ));
+        }
+        return Err(Error::input(
+            dir,
+            None,
+            format!("is not a folder: expected a {what} folder"),
+        ));
+    }
+    let mut files = BTreeMap::new();
+    for entry in std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))? {
+        let entry = entry.map_err(|e| Error::io(dir, e))?;
+        let Some(name) = entry.file_name().to_str().map(str::to_owned) else {
+            continue;
+        };
+        if !name.ends_with(suffix) || name.starts_with('.') {
+            continue;
+        }
+        let path = entry.path();
+        let number = last_digits(&name)
+            .ok_or_else(|| {
+                Error::input(&path, None, "no frame number: expected digits in the name")
+            })?
+            .and_then(|n| offset_frame(n, opts))
+            .map_err(|m| Error::input(&path, None, m))?;
+        if let Some(other) = files.insert(number, path.clone()) {
+            return Err(Error::input(
+                &path,
+                None,
+                format!(
+                    "frame {number} is also given by {}: one file per frame and camera",
+                    other.display()
+                ),
+            ));
+        }
+    }
+    if files.is_empty() {
+        return Err(Error::input(
+            dir,
+            None,
+            format!("no *{suffix} files in this folder (expected a {what} folder)"),
+        ));
+    }
+    Ok(files)
+}
+
+/// A lazy stream over per-frame files, one map per camera: a camera without
+/// a file for a frame is off. `read` parses one file.
+pub fn folder_stream<F>(files: Vec<BTreeMap<i64, PathBuf>>, mut read: F) -> FrameStream
+where
+    F: FnMut(&Path) -> Result<Vec<Detection>> + Send + 'static,
+{
+    let mut numbers: Vec<i64> = files.iter().flat_map(|m| m.keys().copied()).collect();
+    numbers.sort_unstable();
+    numbers.dedup();
+    let mut files = files;
+    let mut numbers = numbers.into_iter();
+    let mut failed = false;
+    Box::new(std::iter::from_fn(move || {
+        if failed {
+            return None;
+        }
+        let number = numbers.next()?;
+        let mut views = Vec::with_capacity(files.len());
+        for m in files.iter_mut() {
+            let view = match m.remove(&number) {
+                None => None,
+                Some(path) => match read(&path) {
+                    Ok(d) => Some(d),
+                    Err(e) => {
+                        failed = true;
+                        return Some(Err(e));
+                    }
+                },
+            };
+            views.push(view);
+        }
+        Some(Ok(Frame { number, views }))
+    }))
+}
+
+/// Builds the padded box of one person, or `None` when the person has too
+/// few found keypoints or a degenerate extent.
+pub fn person_detection(keypoints: Vec<[f64; 3]>, opts: &ReadOptions) -> Option<Detection> {
+    let found = |kp: &&[f64; 3]| kp[2] > 0.0 && kp[2] >= opts.keypoint_min_score;
+    let n = keypoints.iter().filter(found).count();
+    if n == 0 || n < opts.min_keypoints {
+        return None;
+    }
+    let (mut x0, mut y0, mut x1, mut y1) = (
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    );
+    let mut score_sum = 0.0;
+    for kp in keypoints.iter().filter(found) {
+        x0 = x0.min(kp[0]);
+        x1 = x1.max(kp[0]);
+        y0 = y0.min(kp[1]);
+        y1 = y1.max(kp[1]);
+        score_sum += kp[2];
+    }
+    let (w, h) = (x1 - x0, y1 - y0);
+    // A zero-width or zero-height extent (one point, or points on a line)
+    // gives no usable box: padding by a fraction of zero is still zero.
+    if !(w > 0.0 && h > 0.0) {
+        return None;
+    }
+    let left = x0 - opts.pad_side * w;
+    let top = y0 - opts.pad_top * h;
+    let bbox = [
+        left,
+        top,
+        w * (1.0 + 2.0 * opts.pad_side),
+        h * (1.0 + opts.pad_top + opts.pad_bottom),
+    ];
+    Some(Detection {
+        bbox,
+        score: score_sum / n as f64,
+        keypoints,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_options_are_valid_and_bad_ones_are_named() {
+        assert!(ReadOptions::default().validate().is_ok());
+        let bad = ReadOptions {
+            pad_side: f64::NAN,
+            ..ReadOptions::default()
+        };
+        assert_eq!(bad.validate().unwrap_err().0, "pad_side");
+        let bad = ReadOptions {
+            keypoint_min_score: -1.0,
+            ..ReadOptions::default()
+        };
+        assert_eq!(bad.validate().unwrap_err().0, "keypoint_min_score");
+    }
+
+    #[test]
+    fn options_deserialise_with_defaults_and_reject_unknown_keys() {
+        let o: ReadOptions = toml::from_str("min_keypoints = 3").unwrap();
+        assert_eq!(o.min_keypoints, 3);
+        assert_eq!(o.pad_top, ReadOptions::default().pad_top);
+        assert!(toml::from_str::<ReadOptions>("pad_tpo = 0.2").is_err());
+    }
+
+    #[test]
+    fn boxes_are_checked() {
+        assert!(check_box(&[-5.0, 0.0, 1.0, 1.0], "box").is_ok());
+        assert!(check_box(&[0.0, 0.0, 0.0, 1.0], "box").is_err());
+        assert!(check_box(&[0.0, 0.0, 1.0, -1.0], "box").is_err());
+        let e = check_box(&[0.0, f64::INFINITY, 1.0, 1.0], "box").unwrap_err();
+        assert!(e.contains("top"), "{e}");
+    }
+}

@@ -1,0 +1,590 @@
+//! The native detection format: JSON lines, one per camera and frame.
+//!
+//! ```text
+//! {"frame": 12, "camera": "Cam_1", "detections": [{"box": [left, top, width, height], "score": 0.93, "keypoints": [[x, y, score], ...]}]}
+//! {"frame": 12, "end": true}
+//! ```
+//!
+//! - `score` is optional (default 1.0), `keypoints` optional (default none);
+//!   a detection's keypoint count must be the same for every detection that
+//!   has keypoints. Unknown keys are rejected: this is our own format, so an
+//!   unknown key is a typo that would otherwise be silently lost.
+//! - A frame ends when a line with a later frame number arrives, at the end
+//!   of the input, or at an explicit end line `{"frame": N, "end": true}`,
+//!   which yields frame N at once (live streams must not wait for the next
+//!   frame's first line). An end line for a frame that had no camera lines
+//!   yields that frame with every camera off.
+//! - A camera with no line in a frame is off (`None`); a line with
+//!   `"detections": []` means the camera saw nobody.
+//! - Frame numbers must not go backwards, a camera may appear once per frame,
+//!   camera names must be in the calibration. Blank lines are skipped. Frames
+//!   missing between two given frames are not invented.
+//!
+//! The reader is streaming: it holds one frame at a time and reads a line
+//! only when it needs one, so it works on stdin ([`frames_from_reader`]).
+
+use std::collections::HashMap;
+use std::fs::File;
+use std::io::{BufRead, BufReader, Write};
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::io::detections::common::{check_box, FrameStream};
+use crate::io::files::{first_path, json_message, AtomicFile};
+use crate::model::camera::Camera;
+use crate::model::frame::{Detection, Frame};
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawLine {
+    frame: i64,
+    camera: Option<String>,
+    detections: Option<Vec<RawDetection>>,
+    #[serde(default)]
+    end: bool,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawDetection {
+    #[serde(rename = "box")]
+    bbox: [f64; 4],
+    score: Option<f64>,
+    #[serde(default)]
+    keypoints: Vec<[f64; 3]>,
+}
+
+/// Opens one native file for all cameras; the path `-` reads stdin.
+pub fn open(paths: &[PathBuf], cameras: &[Camera]) -> Result<FrameStream> {
+    let [path] = paths else {
+        return Err(Error::input(
+            first_path(paths),
+            None,
+            format!(
+                "{} jsonl files given: the native format is one file for all cameras",
+                paths.len()
+            ),
+        ));
+    };
+    if path.as_os_str() == "-" {
+        return Ok(frames_from_reader(
+            BufReader::new(std::io::stdin()),
+            Path::new("<stdin>"),
+            cameras,
+        ));
+    }
+    let file = File::open(path).map_err(|e| Error::io(path, e))?;
+    Ok(frames_from_reader(BufReader::new(file), path, cameras))
+}
+
+/// Parses native lines from `reader` as a stream; `source_name` names the
+/// input in error messages (a file, or e.g. `<stdin>`).
+pub fn frames_from_reader<R: BufRead + Send + 'static>(
+    reader: R,
+    source_name: &Path,
+    cameras: &[Camera],
+) -> FrameStream {
+    let names: Vec<String> = cameras.iter().map(|c| c.name.clone()).collect();
+    let index = names
+        .iter()
+        .enumerate()
+        .map(|(i, n)| (n.clone(), i))
+        .collect();
+    Box::new(JsonlStream {
+        reader,
+        source: source_name.to_path_buf(),
+        names,
+        index,
+        line_no: 0,
+        buf: Vec::new(),
+        current: None,
+        pending: None,
+        last_done: None,
+        keypoint_count: None,
+        done: false,
+    })
+}
+
+/// State of the streaming parser.
+struct JsonlStream<R> {
+    reader: R,
+    source: PathBuf,
+    names: Vec<String>,
+    index: HashMap<String, usize>,
+    line_no: usize,
+    buf: Vec<u8>,
+    /// The frame being assembled.
+    current: Option<Frame>,
+    /// A frame already complete, to yield on the next call (an end line for
+    /// a later frame completes two frames at once).
+    pending: Option<Frame>,
+    /// Number of the last completed frame.
+    last_done: Option<i64>,
+    /// Keypoints per detection and the line that set it.
+    keypoint_count: Option<(usize, usize)>,
+    done: bool,
+}
+
+impl<R: BufRead> Iterator for JsonlStream<R> {
+    type Item = Result<Frame>;
+
+    fn next(&mut self) -> Option<Result<Frame>> {
+        if self.done {
+            return None;
+        }
+        if let Some(frame) = self.pending.take() {
+            return Some(Ok(frame));
+        }
+        match self.advance() {
+            Ok(Some(frame)) => Some(Ok(frame)),
+            Ok(None) => {
+                self.done = true;
+                None
+            }
+            Err(e) => {
+                self.done = true;
+                Some(Err(e))
+            }
+        }
+    }
+}
+
+impl<R: BufRead> JsonlStream<R> {
+    /// Reads lines until a frame is complete; `Ok(None)` at the end.
+    fn advance(&mut self) -> Result<Option<Frame>> {
+        loop {
+            self.buf.clear();
+            let n = self
+                .reader
+                .read_until(b'\n', &mut self.buf)
+                .map_err(|e| Error::io(&self.source, e))?;
+            if n == 0 {
+                if let Some(frame) = self.current.take() {
+                    self.last_done = Some(frame.number);
+                    return Ok(Some(frame));
+                }
+                if self.last_done.is_none() {
+                    return Err(Error::input(
+                        &self.source,
+                        None,
+                        "empty sequence: no frames",
+                    ));
+                }
+                return Ok(None);
+            }
+            self.line_no += 1;
+            let line_no = self.line_no;
+            let at = |msg: String| Error::input(&self.source, Some(line_no), msg);
+            let text = std::str::from_utf8(&self.buf).map_err(|_| at("not UTF-8 text".into()))?;
+            let text = text.trim();
+            if text.is_empty() {
+                continue;
+            }
+            let raw: RawLine = serde_json::from_str(text).map_err(|e| at(json_message("", &e)))?;
+            if let Some(last) = self.last_done {
+                if raw.frame <= last {
+                    return Err(at(format!(
+                        "frame {} after frame {last} was complete: frame numbers must increase",
+                        raw.frame
+                    )));
+                }
+            }
+            if let Some(cur) = &self.current {
+                if raw.frame < cur.number {
+                    return Err(at(format!(
+                        "frame {} after frame {}: frame numbers must not go backwards",
+                        raw.frame, cur.number
+                    )));
+                }
+            }
+            if raw.end {
+                if raw.camera.is_some() || raw.detections.is_some() {
+                    return Err(at(
+                        "an end line `{\"frame\": N, \"end\": true}` has no `camera` or `detections`"
+                            .into(),
+                    ));
+                }
+                let empty = self.empty_frame(raw.frame);
+                self.last_done = Some(raw.frame);
+                return Ok(Some(match self.current.take() {
+                    Some(cur) if cur.number == raw.frame => cur,
+                    Some(cur) => {
+                        self.pending = Some(empty);
+                        cur
+                    }
+                    None => empty,
+                }));
+            }
+            let name = raw
+                .camera
+                .ok_or_else(|| at("missing field `camera` (only end lines may omit it)".into()))?;
+            let raw_dets = raw
+                .detections
+                .ok_or_else(|| at(format!("camera `{name}`: missing field `detections`")))?;
+            let Some(&cam) = self.index.get(&name) else {
+                return Err(at(format!(
+                    "unknown camera `{name}`: the calibration has {}",
+                    self.names.join(", ")
+                )));
+            };
+            let dets = detections(
+                &self.source,
+                &mut self.keypoint_count,
+                raw_dets,
+                &name,
+                line_no,
+            )?;
+            // A later frame number completes the current frame.
+            let finished = match &self.current {
+                Some(cur) if cur.number < raw.frame => self.current.take(),
+                _ => None,
+            };
+            let number = raw.frame;
+            let empty = self.empty_frame(number);
+            let frame = self.current.get_or_insert(empty);
+            let Some(view) = frame.views.get_mut(cam) else {
+                return Err(Error::Internal(format!("camera index {cam} out of range")));
+            };
+            if view.is_some() {
+                return Err(at(format!(
+                    "camera `{name}` appears twice in frame {number}"
+                )));
+            }
+            *view = Some(dets);
+            if let Some(f) = finished {
+                self.last_done = Some(f.number);
+                return Ok(Some(f));
+            }
+        }
+    }
+
+    /// A frame with every camera off.
+    fn empty_frame(&self, number: i64) -> Frame {
+        Frame {
+            number,
+            views: vec![None; self.names.len()],
+        }
+    }
+}
+
+/// Validates and converts the detections of one line.
+fn detections(
+    source: &Path,
+    keypoint_count: &mut Option<(usize, usize)>,
+    raw: Vec<RawDetection>,
+    camera: &str,
+    line_no: usize,
+) -> Result<Vec<Detection>> {
+    let at = |j: usize, msg: String| {
+        Error::input(
+            source,
+            Some(line_no),
+            format!("camera `{camera}`, detection {j}: {msg}"),
+        )
+    };
+    let mut out = Vec::with_capacity(raw.len());
+    for (j, d) in raw.into_iter().enumerate() {
+        check_box(&d.bbox, "`box`").map_err(|m| at(j, m))?;
+        let score = d.score.unwrap_or(1.0);
+        if !score.is_finite() {
+            return Err(at(j, format!("`score` is {score} (not finite)")));
+        }
+        if !d.keypoints.is_empty() {
+            if let Some(i) = d
+                .keypoints
+                .iter()
+                .position(|k| !k.iter().all(|v| v.is_finite()))
+            {
+                return Err(at(j, format!("`keypoints`[{i}] is not finite")));
+            }
+            let k = d.keypoints.len();
+            match *keypoint_count {
+                None => *keypoint_count = Some((k, line_no)),
+                Some((expected, first)) if expected != k => {
+                    return Err(at(
+                        j,
+                        format!(
+                            "`keypoints` has {k} entries, but line {first} has {expected}: \
+                                 the count must be the same for the whole sequence"
+                        ),
+                    ));
+                }
+                Some(_) => {}
+            }
+        }
+        out.push(Detection {
+            bbox: d.bbox,
+            score,
+            keypoints: d.keypoints,
+        });
+    }
+    Ok(out)
+}
+
+#[derive(Serialize)]
+struct OutLine<'a> {
+    frame: i64,
+    camera: &'a str,
+    detections: Vec<OutDetection<'a>>,
+}
+
+#[derive(Serialize)]
+struct OutDetection<'a> {
+    #[serde(rename = "box")]
+    bbox: &'a [f64; 4],
+    score: f64,
+    #[serde(skip_serializing_if = "<[_]>::is_empty")]
+    keypoints: &'a [[f64; 3]],
+}
+
+/// Writes [`Frame`]s in the native format: one line per camera that is on,
+/// then an end line per frame, so a reader downstream of a pipe gets each
+/// frame without delay and frames with every camera off survive the trip.
+pub struct JsonlWriter<W: Write> {
+    out: W,
+    path: PathBuf,
+    names: Vec<String>,
+}
+
+impl JsonlWriter<AtomicFile> {
+    /// Writes to `path` atomically (see [`AtomicFile`]); call
+    /// [`JsonlWriter::finish`] to make the file appear.
+    pub fn create(path: &Path, camera_names: Vec<String>) -> Result<Self> {
+        Ok(JsonlWriter::new(
+            AtomicFile::create(path)?,
+            path,
+            camera_names,
+        ))
+    }
+
+    /// Flushes and commits the file.
+    pub fn finish(self) -> Result<()> {
+        self.out.commit()
+    }
+}
+
+impl<W: Write> JsonlWriter<W> {
+    /// Writes to `out`; `path` names it in error messages, `camera_names`
+    /// are the calibration's names in order (one per view).
+    pub fn new(out: W, path: &Path, camera_names: Vec<String>) -> Self {
+        JsonlWriter {
+            out,
+            path: path.to_path_buf(),
+            names: camera_names,
+        }
+    }
+
+    /// Writes one frame. Fails (as an internal error: the data came from us)
+    /// when the frame has the wrong number of views or values the reader
+    /// would reject.
+    pub fn write_frame(&mut self, frame: &Frame) -> Result<()> {
+        if frame.views.len() != self.names.len() {
+            return Err(Error::Internal(format!(
+                "frame {} has {} views for {} cameras",
+                frame.number,
+                frame.views.len(),
+                self.names.len()
+            )));
+        }
+        for (name, view) in self.names.iter().zip(&frame.views) {
+            let Some(dets) = view else { continue };
+            for (j, d) in dets.iter().enumerate() {
+                let finite =
+                    d.score.is_finite() && d.keypoints.iter().flatten().all(|v| v.is_finite());
+                if let Err(m) = check_box(&d.bbox, "box").and(if finite {
+                    Ok(())
+                } else {
+                    Err("non-finite score or keypoint".into())
+                }) {
+                    return Err(Error::Internal(format!(
+                        "frame {}, camera `{name}`, detection {j}: {m}",
+                        frame.number
+                    )));
+                }
+            }
+            let line = OutLine {
+                frame: frame.number,
+                camera: name,
+                detections: dets
+                    .iter()
+                    .map(|d| OutDetection {
+                        bbox: &d.bbox,
+                        score: d.score,
+                        keypoints: &d.keypoints,
+                    })
+                    .collect(),
+            };
+            serde_json::to_writer(&mut self.out, &line)
+                .map_err(|e| Error::io(&self.path, e.into()))?;
+            self.out
+                .write_all(b"\n")
+                .map_err(|e| Error::io(&self.path, e))?;
+        }
+        writeln!(self.out, "{{\"frame\":{},\"end\":true}}", frame.number)
+            .map_err(|e| Error::io(&self.path, e))
+    }
+
+    /// Flushes buffered lines (call after each frame when feeding a pipe).
+    pub fn flush(&mut self) -> Result<()> {
+        self.out.flush().map_err(|e| Error::io(&self.path, e))
+    }
+
+    /// Flushes and returns the underlying writer.
+    pub fn into_inner(mut self) -> Result<W> {
+        self.flush()?;
+        Ok(self.out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Matrix3x4;
+    use std::io::Cursor;
+
+    fn cams() -> Vec<Camera> {
+        let p = Matrix3x4::new(
+            100.0, 0.0, 50.0, 0.0, 0.0, 100.0, 40.0, 0.0, 0.0, 0.0, 1.0, 5.0,
+        );
+        ["A", "B"]
+            .iter()
+            .map(|n| Camera::from_projection(n, 100.0, 80.0, p).unwrap())
+            .collect()
+    }
+
+    fn stream(text: &str) -> FrameStream {
+        frames_from_reader(
+            Cursor::new(text.to_string()),
+            Path::new("in.jsonl"),
+            &cams(),
+        )
+    }
+
+    fn frames(text: &str) -> Vec<Frame> {
+        stream(text).collect::<Result<_>>().unwrap()
+    }
+
+    fn error(text: &str) -> String {
+        let e = stream(text).find_map(|r| r.err()).expect("an error");
+        assert_eq!(e.exit_code(), 2);
+        e.to_string()
+    }
+
+    const DET: &str =
+        r#"[{"box": [1, 2, 3, 4], "score": 0.5, "keypoints": [[1, 2, 0.9], [3, 4, 0]]}]"#;
+
+    #[test]
+    fn frames_are_grouped_and_cameras_off_when_absent() {
+        let text = format!(
+            "{{\"frame\": 1, \"camera\": \"A\", \"detections\": {DET}}}\n\n\
+             {{\"frame\": 1, \"camera\": \"B\", \"detections\": []}}\n\
+             {{\"frame\": 4, \"camera\": \"B\", \"detections\": [{{\"box\": [0, 0, 1, 1]}}]}}\n"
+        );
+        let f = frames(&text);
+        assert_eq!(f.len(), 2);
+        assert_eq!(f[0].number, 1);
+        let d = &f[0].views[0].as_ref().unwrap()[0];
+        assert_eq!(
+            (d.bbox, d.score, d.keypoints.len()),
+            ([1.0, 2.0, 3.0, 4.0], 0.5, 2)
+        );
+        assert_eq!(f[0].views[1], Some(vec![]));
+        assert_eq!(f[1].number, 4);
+        assert_eq!(f[1].views[0], None);
+        assert_eq!(f[1].views[1].as_ref().unwrap()[0].score, 1.0);
+    }
+
+    #[test]
+    fn end_lines_yield_frames_and_may_skip_ahead() {
+        let f = frames("{\"frame\": 2, \"camera\": \"A\", \"detections\": []}\n{\"frame\": 2, \"end\": true}\n{\"frame\": 5, \"end\": true}\n");
+        assert_eq!(f.iter().map(|f| f.number).collect::<Vec<_>>(), [2, 5]);
+        assert_eq!(f[1].views, vec![None, None]);
+        let f = frames("{\"frame\": 2, \"camera\": \"A\", \"detections\": []}\n{\"frame\": 3, \"end\": true}\n");
+        assert_eq!(f.iter().map(|f| f.number).collect::<Vec<_>>(), [2, 3]);
+    }
+
+    #[test]
+    fn bad_lines_are_reported_with_line_numbers() {
+        let a1 = "{\"frame\": 1, \"camera\": \"A\", \"detections\": []}\n";
+        let m = error(&format!("{a1}{a1}"));
+        assert!(m.contains("in.jsonl:2:") && m.contains("twice"), "{m}");
+        let m = error(&format!(
+            "{a1}{{\"frame\": 0, \"camera\": \"B\", \"detections\": []}}\n"
+        ));
+        assert!(m.contains(":2:") && m.contains("backwards"), "{m}");
+        let m = error(&format!("{a1}{{\"frame\": 1, \"end\": true}}\n{a1}"));
+        assert!(m.contains(":3:") && m.contains("must increase"), "{m}");
+        let m = error("{\"frame\": 1, \"camera\": \"C\", \"detections\": []}\n");
+        assert!(
+            m.contains("unknown camera `C`") && m.contains("A, B"),
+            "{m}"
+        );
+        let m =
+            error("{\"frame\": 1, \"camera\": \"A\", \"detections\": [{\"box\": [0, 0, 0, 1]}]}");
+        assert!(m.contains(":1:") && m.contains("width"), "{m}");
+        let m = error("{\"frame\": 1, \"camera\": \"A\", \"detections\": [{\"box\": [0, 0, 1]}]}");
+        assert!(m.contains("length"), "{m}");
+        let m = error("{\"frame\": 1, \"camera\": \"A\", \"detections\": [{\"box\": [0, 0, 1, 1], \"scor\": 1}]}");
+        assert!(m.contains("scor"), "{m}");
+        let m = error("{\"frame\": 1, \"camera\": \"A\"}");
+        assert!(m.contains("detections"), "{m}");
+        let m = error("{\"frame\": 1, \"detections\": []}");
+        assert!(m.contains("camera"), "{m}");
+        let m = error("{\"frame\": 1, \"camera\": \"A\", \"end\": true}");
+        assert!(m.contains("end line"), "{m}");
+        let m = error("{\"frame\": 1, \"camera\": \"A\", \"detections\": [{\"box\": [0, 0, 1, 1], \"keypoints\": [[1, 1, 1]]}, {\"box\": [0, 0, 1, 1], \"keypoints\": [[1, 1, 1], [1, 1, 1]]}]}");
+        assert!(
+            m.contains("detection 1") && m.contains("line 1 has 1"),
+            "{m}"
+        );
+        assert!(error("not json").contains(":1:"));
+        assert!(error("\n\n").contains("empty sequence"));
+    }
+
+    #[test]
+    fn end_line_yields_without_reading_further() {
+        // A reader that fails if asked for more than the first two lines.
+        struct TwoLines(Cursor<Vec<u8>>);
+        impl std::io::Read for TwoLines {
+            fn read(&mut self, b: &mut [u8]) -> std::io::Result<usize> {
+                self.0.read(b)
+            }
+        }
+        impl BufRead for TwoLines {
+            fn fill_buf(&mut self) -> std::io::Result<&[u8]> {
+                let buf = self.0.fill_buf()?;
+                if buf.is_empty() {
+                    return Err(std::io::Error::other("blocked: no more input"));
+                }
+                Ok(buf)
+            }
+            fn consume(&mut self, n: usize) {
+                self.0.consume(n)
+            }
+        }
+        let text = b"{\"frame\": 7, \"camera\": \"B\", \"detections\": []}\n{\"frame\": 7, \"end\": true}\n".to_vec();
+        let mut s = frames_from_reader(TwoLines(Cursor::new(text)), Path::new("pipe"), &cams());
+        assert_eq!(s.next().unwrap().unwrap().number, 7);
+    }
+
+    #[test]
+    fn writer_output_reads_back_identically() {
+        let input = frames(&format!(
+            "{{\"frame\": 1, \"camera\": \"A\", \"detections\": {DET}}}\n{{\"frame\": 3, \"end\": true}}\n\
+             {{\"frame\": 4, \"camera\": \"B\", \"detections\": []}}\n"
+        ));
+        let mut w = JsonlWriter::new(Vec::new(), Path::new("out"), vec!["A".into(), "B".into()]);
+        for f in &input {
+            w.write_frame(f).unwrap();
+        }
+        let bytes = w.into_inner().unwrap();
+        let back: Vec<Frame> = frames_from_reader(Cursor::new(bytes), Path::new("out"), &cams())
+            .collect::<Result<_>>()
+            .unwrap();
+        assert_eq!(back, input);
+        let mut w = JsonlWriter::new(Vec::new(), Path::new("out"), vec!["A".into()]);
+        assert!(matches!(w.write_frame(&input[0]), Err(Error::Internal(_))));
+    }
+}

@@ -1,0 +1,226 @@
+//! Result writers for the next tool in the chain, and the choice between
+//! them (`[output] format`):
+//!
+//! | format      | `tracks` file                  | `poses`                               |
+//! |-------------|--------------------------------|---------------------------------------|
+//! | `csv`       | our tracks CSV                 | our poses CSV                         |
+//! | `mot`       | MOT world layout (py-motmetrics) | our poses CSV                       |
+//! | `easymocap` | our tracks CSV                 | folder of EasyMocap `keypoints3d` files |
+//!
+//! - MOT world layout: `frame id -1 -1 -1 -1 -1 x y z half_x half_y half_z`,
+//!   space separated, metres with 5 decimals, sorted by id (what `track
+//!   eval` and the CMC ground truth use).
+//! - EasyMocap: one `<frame:06d>.json` per frame,
+//!   `[{"id": 3, "keypoints3d": [[x, y, z, c], ...]}]` with `c` 1 for an
+//!   observed joint and 0 for one the template filled in; tracks without
+//!   keypoints are left out, frames without any still get a file (`[]`) so
+//!   the sequence has no holes. The files go to a hidden temporary folder
+//!   beside the target, renamed into place by `finish`: a failed run leaves
+//!   no half-written sequence and an earlier result stays until replaced.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+pub mod csv;
+
+use crate::error::{Error, Result};
+use crate::io::files::{next_temp_number, AtomicFile};
+use crate::model::frame::TrackEstimate;
+use csv::{check_frame, PoseCsvWriter, TrackCsvWriter};
+
+/// `[output] format`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum OutputFormat {
+    /// Our CSVs.
+    #[default]
+    Csv,
+    /// Tracks in the MOT world layout.
+    Mot,
+    /// Poses as EasyMocap `keypoints3d` files.
+    EasyMocap,
+}
+
+/// Something that takes the estimates frame by frame and commits at the end.
+pub trait ResultWriter {
+    /// Writes one frame; frames come in increasing order.
+    fn write_frame(&mut self, frame: i64, tracks: &[TrackEstimate]) -> Result<()>;
+    /// Makes the output appear; until then nothing at the target changes.
+    fn finish(self: Box<Self>) -> Result<()>;
+}
+
+impl ResultWriter for TrackCsvWriter {
+    fn write_frame(&mut self, frame: i64, tracks: &[TrackEstimate]) -> Result<()> {
+        TrackCsvWriter::write_frame(self, frame, tracks)
+    }
+    fn finish(self: Box<Self>) -> Result<()> {
+        TrackCsvWriter::finish(*self)
+    }
+}
+
+impl ResultWriter for PoseCsvWriter {
+    fn write_frame(&mut self, frame: i64, tracks: &[TrackEstimate]) -> Result<()> {
+        PoseCsvWriter::write_frame(self, frame, tracks)
+    }
+    fn finish(self: Box<Self>) -> Result<()> {
+        PoseCsvWriter::finish(*self)
+    }
+}
+
+/// A boxed writer.
+pub type BoxedWriter = Box<dyn ResultWriter>;
+
+/// The writers for the `tracks` and `poses` outputs in `format` (see the
+/// module documentation); `None` where no path is given.
+pub fn create_writers(
+    format: OutputFormat,
+    tracks: Option<&Path>,
+    poses: Option<&Path>,
+) -> Result<(Option<BoxedWriter>, Option<BoxedWriter>)> {
+    let t: Option<BoxedWriter> = match tracks {
+        None => None,
+        Some(p) if format == OutputFormat::Mot => Some(Box::new(MotWorldWriter::create(p)?)),
+        Some(p) => Some(Box::new(TrackCsvWriter::create(p)?)),
+    };
+    let q: Option<BoxedWriter> = match poses {
+        None => None,
+        Some(p) if format == OutputFormat::EasyMocap => Some(Box::new(EasyMocapWriter::create(p)?)),
+        Some(p) => Some(Box::new(PoseCsvWriter::create(p)?)),
+    };
+    Ok((t, q))
+}
+
+/// Writes the MOT world layout atomically.
+pub struct MotWorldWriter {
+    out: AtomicFile,
+    last_frame: Option<i64>,
+}
+
+impl MotWorldWriter {
+    /// Creates the (temporary) file.
+    pub fn create(path: &Path) -> Result<MotWorldWriter> {
+        Ok(MotWorldWriter {
+            out: AtomicFile::create(path)?,
+            last_frame: None,
+        })
+    }
+}
+
+impl ResultWriter for MotWorldWriter {
+    fn write_frame(&mut self, frame: i64, tracks: &[TrackEstimate]) -> Result<()> {
+        for t in check_frame(&mut self.last_frame, frame, tracks)? {
+            let [x, y, z] = t.centre;
+            let [hx, hy, hz] = t.half;
+            writeln!(
+                self.out,
+                "{frame} {} -1 -1 -1 -1 -1 {x:.5} {y:.5} {z:.5} {hx:.5} {hy:.5} {hz:.5}",
+                t.id
+            )
+            .map_err(|e| Error::io(self.out.path(), e))?;
+        }
+        Ok(())
+    }
+
+    fn finish(self: Box<Self>) -> Result<()> {
+        self.out.commit()
+    }
+}
+
+#[derive(Serialize)]
+struct EasyMocapPerson {
+    id: u64,
+    keypoints3d: Vec<[f64; 4]>,
+}
+
+/// Writes EasyMocap `keypoints3d/<frame:06d>.json` files into a temporary
+/// folder, renamed over the target folder on finish.
+pub struct EasyMocapWriter {
+    target: PathBuf,
+    temp: PathBuf,
+    last_frame: Option<i64>,
+    done: bool,
+}
+
+impl EasyMocapWriter {
+    /// Creates the hidden temporary folder `.<name>.tmp-<pid>-<n>` beside `dir`.
+    pub fn create(dir: &Path) -> Result<EasyMocapWriter> {
+        let Some(name) = dir.file_name() else {
+            return Err(Error::input(
+                dir,
+                None,
+                "output path does not name a folder",
+            ));
+        };
+        let parent = dir.parent().filter(|p| !p.as_os_str().is_empty());
+        let temp_name = format!(
+            ".{}.tmp-{}-{}",
+            name.to_string_lossy(),
+            std::process::id(),
+            next_temp_number()
+        );
+        let temp = match parent {
+            Some(p) => p.join(temp_name),
+            None => PathBuf::from(temp_name),
+        };
+        std::fs::create_dir_all(&temp).map_err(|e| Error::io(&temp, e))?;
+        Ok(EasyMocapWriter {
+            target: dir.to_path_buf(),
+            temp,
+            last_frame: None,
+            done: false,
+        })
+    }
+}
+
+impl ResultWriter for EasyMocapWriter {
+    fn write_frame(&mut self, frame: i64, tracks: &[TrackEstimate]) -> Result<()> {
+        let people: Vec<EasyMocapPerson> = check_frame(&mut self.last_frame, frame, tracks)?
+            .into_iter()
+            .filter(|t| !t.keypoints.is_empty())
+            .map(|t| EasyMocapPerson {
+                id: t.id,
+                keypoints3d: t
+                    .keypoints
+                    .iter()
+                    .map(|([x, y, z], seen)| [*x, *y, *z, f64::from(u8::from(*seen))])
+                    .collect(),
+            })
+            .collect();
+        let path = self.temp.join(format!("{frame:06}.json"));
+        let text = serde_json::to_string(&people)
+            .map_err(|e| Error::Internal(format!("JSON encoding failed: {e}")))?;
+        std::fs::write(&path, text).map_err(|e| Error::io(&path, e))
+    }
+
+    fn finish(mut self: Box<Self>) -> Result<()> {
+        // A folder cannot be renamed over a non-empty one: move the old
+        // result aside first and delete it only once the new one is in place.
+        let old = self.temp.with_extension("old");
+        let had_old = self.target.exists();
+        if had_old {
+            std::fs::rename(&self.target, &old).map_err(|e| Error::io(&self.target, e))?;
+        }
+        if let Err(e) = std::fs::rename(&self.temp, &self.target) {
+            if had_old {
+                let _ = std::fs::rename(&old, &self.target);
+            }
+            return Err(Error::io(&self.target, e));
+        }
+        self.done = true;
+        if had_old {
+            let _ = std::fs::remove_dir_all(&old);
+        }
+        Ok(())
+    }
+}
+
+impl Drop for EasyMocapWriter {
+    fn drop(&mut self) {
+        if !self.done {
+            // Not finished: the partial sequence is thrown away.
+            let _ = std::fs::remove_dir_all(&self.temp);
+        }
+    }
+}

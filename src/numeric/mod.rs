@@ -1,0 +1,8 @@
+//! Numeric kernels with no knowledge of tracking: the rectangular
+//! assignment solver, small fixed-size linear algebra, batched elementary
+//! functions, and the run-time choice of vector instructions.
+
+pub mod elementary;
+pub mod lap;
+pub mod linalg;
+pub mod simd;

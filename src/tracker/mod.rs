@@ -1,0 +1,25 @@
+//! The tracker: its state, its stages, and the per-frame step that runs them
+//! in order ([`Tracker::step`]).
+//!
+//! One frame goes through, in this order:
+//! [`motion`] (predict) and [`keypoints`] (body prior), [`associate`] (per
+//! camera: ground gate, [`measurement`] through the [`ukf`], cost matrix,
+//! assignment), [`update`] (box, then keypoints), [`birth`] (mean-shift on the
+//! floor, re-identification of lost tracks), and [`lifecycle`] (deletion of
+//! lost tracks, duplicate removal). [`state`] names the state layout once;
+//! [`params`] holds every parameter of the method.
+
+pub mod associate;
+pub mod birth;
+pub mod keypoints;
+pub mod lifecycle;
+pub mod measurement;
+pub mod motion;
+pub mod params;
+pub mod state;
+mod step;
+pub mod ukf;
+pub mod update;
+
+pub use params::TrackerParams;
+pub use step::{frame_loop_pool, Stats, Tracker};

@@ -1,0 +1,369 @@
+//! `[tracker]`: every parameter of the method, with its documented
+//! default and range check, and the per-stage parameter sets built from it.
+
+use crate::tracker::associate::AssocParams;
+use crate::tracker::birth::BirthPrior;
+use crate::tracker::keypoints::KeypointInit;
+use crate::tracker::motion::MotionNoise;
+use crate::tracker::ukf::UtParams;
+use crate::tracker::update::KeypointParams;
+use serde::Deserialize;
+
+/// `[tracker]`: every parameter of the method. Units are SI (metres,
+/// seconds); `fps` converts frames to seconds.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrackerParams {
+    /// Frame rate of the input (frames per second). Default 25.
+    pub fps: f64,
+    /// Acceleration std of the centre in x and y (m/s^2). Default 2.4
+    /// (0.15 m/frame^2 at 4 fps: people turn and stop within a second).
+    pub accel_xy: f64,
+    /// Time constant (s) with which the velocity reverts to zero; 0: pure
+    /// constant velocity. Default 1.0: a lost track stops within a second or
+    /// two instead of walking off, so re-detection finds it.
+    pub velocity_decay: f64,
+    /// Acceleration std of the centre in z (m/s^2). Default 0.5.
+    pub accel_z: f64,
+    /// Random-walk std of the log half-axes (1/sqrt(s)). Default 0.3, so a
+    /// fall (half-height 0.85 -> 0.4 m in a second) stays within reach.
+    pub shape_noise: f64,
+    /// Std (m) of the "feet on the floor" pseudo-measurement that ties the
+    /// centre height to the half-height each frame; 0 switches it off.
+    /// Default 0 (off): on CMC2 it cost identity switches (IDF1 96 -> 72-80
+    /// at 0.05-0.2), since it lets height errors move the centre.
+    pub floor_std: f64,
+    /// Acceleration std of keypoints (m/s^2). Default 20: limbs swing fast.
+    pub accel_keypoint: f64,
+    /// Std of the box measurement `[left, top, ln w, ln h]`; left and top as
+    /// fractions of the box height (a detector's pixel error grows with the
+    /// person's size). Default [0.06, 0.03, 0.13, 0.06]: the spread of
+    /// FairMOT boxes around the projected CMC ground truth; edges along the
+    /// body (top, height) are much steadier than across it (left, width).
+    pub box_std: [f64; 4],
+    /// Std of a 2D keypoint in pixels. Default 8.
+    pub keypoint_std: f64,
+    /// Keypoints scoring below this are not used. Default 0.3.
+    pub keypoint_min_score: f64,
+    /// Gate on a keypoint's squared Mahalanobis innovation (chi-square,
+    /// 2 dof). Default 13.8 (p = 0.001): outlier joints (a limb given to the
+    /// wrong person) are skipped.
+    pub keypoint_gate: f64,
+    /// Position std (m) of a new keypoint placed from the template. Default 0.3.
+    pub keypoint_template_std: f64,
+    /// Position std (m) of a new keypoint triangulated at birth. Default 0.05.
+    pub keypoint_triangulated_std: f64,
+    /// Velocity std (m/s) of a new keypoint. Default 0.5.
+    pub keypoint_vel_std: f64,
+    /// Body prior: spread (m) of a keypoint around the body centre plus its
+    /// template height, in x/y and in z. Default [0.4, 0.5]: about a body's
+    /// reach; see `keypoints.rs`.
+    pub keypoint_body_std: [f64; 2],
+    /// Ground-plane gate tau_G (m): track centre vs. back-projected box
+    /// bottom centre. Default 1.0.
+    pub tau_g: f64,
+    /// The ground gate widens by this many stds of each detection's floor
+    /// point (see `associate::Candidate::floor_std`): `tau_g + k std`.
+    /// Default 1.5. Without it, far people seen at grazing angles in a large
+    /// scene fail the gate, stay unassigned and start ghost tracks (20
+    /// simulated people, 8 cameras, 20 x 20 m: MOTA -33 at 0, 61 at 1.5, 76
+    /// at 3); above 1.5 CMC2 loses 1.3 MOTA points to false positives.
+    pub tau_g_sigmas: f64,
+    /// Cost gate tau_C on -ln N(b; z_hat, S), at the nominal detection
+    /// probability. Default 16: correct pairs on CMC cost 8-13 (the
+    /// normalising term of a 400-pixel box alone is about 8), a newborn
+    /// track's wide covariance costs more.
+    pub tau_c: f64,
+    /// Gate on the squared Mahalanobis distance of a box (4 dof). Default
+    /// 25 (chi-square 4 dof: p = 4e-5): unlike `tau_c` it does not depend on
+    /// the box's size.
+    pub gate_mahalanobis: f64,
+    /// Detection probability of a visible person. Default 0.95.
+    pub p_detect: f64,
+    /// Detection probability of a person fully hidden by a nearer one.
+    /// Default 0.4: detectors often still find half-hidden people, and a
+    /// lower floor starves hidden tracks until they die (CMC2: IDF1 74 at
+    /// 0.2, 86 at 0.4).
+    pub p_detect_min: f64,
+    /// Lower the detection probability of tracks whose predicted box is
+    /// covered by a nearer track's. Default true.
+    pub occlusion: bool,
+    /// Shape-change mode: extra std of the log half-axes when a track's
+    /// boxes no longer fit its shape (falls, jumps, crouches); 0 switches it
+    /// off. Default 0.5 (CMC5, people falling: 13-14 identities for 7
+    /// people over 0.45-0.55 and rates 0.8-1.2; 0.3 gives 14-15, 0 gives 23).
+    pub shape_jump_std: f64,
+    /// Rate of such changes per person (1/s); the per-frame prior is
+    /// `1 - exp(-rate / fps)`. Default 1.0 (0.22 per frame at CMC's 4 fps).
+    pub shape_jump_rate: f64,
+    /// Associate camera after camera, each against the state updated by the
+    /// cameras before it (true), or every camera against the prediction, as
+    /// the method's independent per-camera assignments do (false). Default false:
+    /// on CMC2 a wrong pick in one camera no longer drags the others along.
+    pub sequential_cameras: bool,
+    /// Mean-shift bandwidth of birth (m). Default 0.4.
+    pub birth_bandwidth: f64,
+    /// Distinct cameras that must see a new person before a track is born.
+    /// Default 2: one camera alone cannot place a person in depth reliably,
+    /// and single-view false positives are common.
+    pub birth_min_cameras: usize,
+    /// And at least this fraction of the cameras that are on and see the
+    /// spot. Default 0.35: with 4 or 5 cameras it changes nothing; with 16 around
+    /// a large area, two of twelve cameras agreeing is more often two
+    /// leftovers of people already tracked than a new person (50 simulated
+    /// people, 16 cameras: MOTA -31 at 0, 75 at 0.25, 88 at 0.35).
+    pub birth_min_fraction: f64,
+    /// Detections need at least this score to start a track. Default 0.5.
+    pub birth_min_score: f64,
+    /// No birth within this ground distance of an existing track (m). Default 0.5.
+    pub birth_exclusion: f64,
+    /// A birth within this ground distance (m) of a tentative (lost) track,
+    /// plus `reid_speed` times the time it has been lost, re-identifies that
+    /// track instead of starting a new one. Default 1.5 (CMC5: 13 identities
+    /// for 7 people; 1.0 gives 16).
+    pub reid_radius: f64,
+    /// Growth of the re-identification radius (m/s): how far a lost person
+    /// may have walked. Default 0.5, a slow walk.
+    pub reid_speed: f64,
+    /// Standard person: ellipsoid half-axes at birth (m). Default [0.3, 0.3, 0.85].
+    pub birth_half: [f64; 3],
+    /// Birth position std in x, y and z (m). Default [0.3, 0.3, 0.1].
+    pub birth_pos_std: [f64; 3],
+    /// Birth velocity std (m/s). Default 1.0.
+    pub birth_vel_std: f64,
+    /// Birth std of the log half-axes. Default 0.2.
+    pub birth_shape_std: f64,
+    /// Tentative tracks missed for longer than this (seconds) are deleted.
+    /// Default 6: long enough for a person lying unseen on the floor, or
+    /// hidden in a crowd, to keep their identity; lost tracks stop moving
+    /// (see `velocity_decay`), so a late re-detection still finds them.
+    pub max_missed_seconds: f64,
+    /// Duplicate removal: 3D IoU above this removes the younger track. Default 0.7.
+    pub duplicate_iou: f64,
+    /// Duplicate removal with keypoints: two tracks whose jointly observed
+    /// keypoints (at least 5) lie within this mean distance (m) are one
+    /// person, whatever their boxes say. Default 0.25 (Shelf: 4.1 tracks
+    /// output per frame without it, 3.6 with it, PCP unchanged).
+    pub duplicate_keypoint_distance: f64,
+    /// Unscented transform alpha. Default 1.
+    pub ut_alpha: f64,
+    /// Unscented transform beta. Default 2.
+    pub ut_beta: f64,
+    /// Unscented transform kappa. Default 2.
+    pub ut_kappa: f64,
+}
+
+impl Default for TrackerParams {
+    fn default() -> Self {
+        TrackerParams {
+            fps: 25.0,
+            accel_xy: 2.4,
+            velocity_decay: 1.0,
+            accel_z: 0.5,
+            shape_noise: 0.3,
+            floor_std: 0.0,
+            accel_keypoint: 20.0,
+            box_std: [0.06, 0.03, 0.13, 0.06],
+            keypoint_std: 8.0,
+            keypoint_min_score: 0.3,
+            keypoint_gate: 13.8,
+            keypoint_template_std: 0.3,
+            keypoint_triangulated_std: 0.05,
+            keypoint_vel_std: 0.5,
+            keypoint_body_std: [0.4, 0.5],
+            tau_g: 1.0,
+            tau_g_sigmas: 1.5,
+            tau_c: 16.0,
+            gate_mahalanobis: 25.0,
+            p_detect: 0.95,
+            p_detect_min: 0.4,
+            occlusion: true,
+            shape_jump_std: 0.5,
+            shape_jump_rate: 1.0,
+            sequential_cameras: false,
+            birth_bandwidth: 0.4,
+            birth_min_cameras: 2,
+            birth_min_fraction: 0.35,
+            birth_min_score: 0.5,
+            birth_exclusion: 0.5,
+            reid_radius: 1.5,
+            reid_speed: 0.5,
+            birth_half: [0.3, 0.3, 0.85],
+            birth_pos_std: [0.3, 0.3, 0.1],
+            birth_vel_std: 1.0,
+            birth_shape_std: 0.2,
+            max_missed_seconds: 6.0,
+            duplicate_iou: 0.7,
+            duplicate_keypoint_distance: 0.25,
+            ut_alpha: 1.0,
+            ut_beta: 2.0,
+            ut_kappa: 2.0,
+        }
+    }
+}
+
+impl TrackerParams {
+    /// Range checks; on failure, the key (without `tracker.`) and the reason.
+    pub fn validate(&self) -> std::result::Result<(), (String, String)> {
+        let positive = [
+            ("fps", self.fps),
+            ("keypoint_std", self.keypoint_std),
+            ("tau_g", self.tau_g),
+            ("birth_bandwidth", self.birth_bandwidth),
+            ("gate_mahalanobis", self.gate_mahalanobis),
+            ("keypoint_gate", self.keypoint_gate),
+            ("keypoint_template_std", self.keypoint_template_std),
+            ("keypoint_triangulated_std", self.keypoint_triangulated_std),
+            ("keypoint_vel_std", self.keypoint_vel_std),
+            ("birth_vel_std", self.birth_vel_std),
+            ("birth_shape_std", self.birth_shape_std),
+            ("ut_alpha", self.ut_alpha),
+        ];
+        for (k, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err((k.into(), format!("must be a positive number, got {v}")));
+            }
+        }
+        let non_negative = [
+            ("accel_xy", self.accel_xy),
+            ("accel_z", self.accel_z),
+            ("shape_noise", self.shape_noise),
+            ("accel_keypoint", self.accel_keypoint),
+            ("floor_std", self.floor_std),
+            ("velocity_decay", self.velocity_decay),
+            ("shape_jump_std", self.shape_jump_std),
+            ("shape_jump_rate", self.shape_jump_rate),
+            ("birth_exclusion", self.birth_exclusion),
+            ("reid_radius", self.reid_radius),
+            ("reid_speed", self.reid_speed),
+            (
+                "duplicate_keypoint_distance",
+                self.duplicate_keypoint_distance,
+            ),
+            ("tau_g_sigmas", self.tau_g_sigmas),
+            ("max_missed_seconds", self.max_missed_seconds),
+            ("ut_beta", self.ut_beta),
+            ("ut_kappa", self.ut_kappa),
+        ];
+        for (k, v) in non_negative {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err((k.into(), format!("must be >= 0, got {v}")));
+            }
+        }
+        if !self.tau_c.is_finite() {
+            return Err(("tau_c".into(), "must be finite".into()));
+        }
+        let unit = [
+            ("keypoint_min_score", self.keypoint_min_score),
+            ("birth_min_score", self.birth_min_score),
+            ("birth_min_fraction", self.birth_min_fraction),
+            ("duplicate_iou", self.duplicate_iou),
+        ];
+        for (k, v) in unit {
+            if !(0.0..=1.0).contains(&v) {
+                return Err((k.into(), format!("must be in [0, 1], got {v}")));
+            }
+        }
+        for (k, v) in [
+            ("p_detect", self.p_detect),
+            ("p_detect_min", self.p_detect_min),
+        ] {
+            if !(v > 0.0 && v < 1.0) {
+                return Err((
+                    k.into(),
+                    format!("must be strictly between 0 and 1, got {v}"),
+                ));
+            }
+        }
+        if self.p_detect_min > self.p_detect {
+            return Err((
+                "p_detect_min".into(),
+                format!("must not exceed p_detect ({})", self.p_detect),
+            ));
+        }
+        if self.birth_min_cameras == 0 {
+            return Err(("birth_min_cameras".into(), "must be at least 1".into()));
+        }
+        let arrays: [(&str, &[f64]); 4] = [
+            ("birth_half", &self.birth_half),
+            ("birth_pos_std", &self.birth_pos_std),
+            ("box_std", &self.box_std),
+            ("keypoint_body_std", &self.keypoint_body_std),
+        ];
+        for (k, a) in arrays {
+            if a.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
+                return Err((k.into(), "every entry must be a positive number".into()));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The stage parameters, each built from the one parameter tree.
+impl TrackerParams {
+    /// Process noise of the motion model.
+    pub fn motion_noise(&self) -> MotionNoise {
+        MotionNoise {
+            accel_xy: self.accel_xy,
+            accel_z: self.accel_z,
+            shape: self.shape_noise,
+            accel_keypoint: self.accel_keypoint,
+            velocity_decay: self.velocity_decay,
+        }
+    }
+
+    /// Unscented-transform scaling.
+    pub fn ut_params(&self) -> UtParams {
+        UtParams {
+            alpha: self.ut_alpha,
+            beta: self.ut_beta,
+            kappa: self.ut_kappa,
+        }
+    }
+
+    /// Gates and noise of the box association.
+    pub fn assoc_params(&self) -> AssocParams {
+        AssocParams {
+            tau_g: self.tau_g,
+            floor_sigmas: self.tau_g_sigmas,
+            tau_c: self.tau_c,
+            gate_mahalanobis: self.gate_mahalanobis,
+            p_detect: self.p_detect,
+            p_detect_min: self.p_detect_min,
+            occlusion: self.occlusion,
+            shape_jump_std: self.shape_jump_std,
+            shape_jump_prob: 1.0 - (-self.shape_jump_rate / self.fps).exp(),
+            box_std: self.box_std,
+        }
+    }
+
+    /// Keypoint update parameters.
+    pub fn keypoint_params(&self) -> KeypointParams {
+        KeypointParams {
+            std: self.keypoint_std,
+            min_score: self.keypoint_min_score,
+            gate: self.keypoint_gate,
+        }
+    }
+
+    /// Keypoint initialisation and body prior.
+    pub fn keypoint_init(&self) -> KeypointInit {
+        KeypointInit {
+            min_score: self.keypoint_min_score,
+            template_std: self.keypoint_template_std,
+            triangulated_std: self.keypoint_triangulated_std,
+            vel_std: self.keypoint_vel_std,
+            body_std: self.keypoint_body_std,
+        }
+    }
+
+    /// Prior of a newborn track.
+    pub fn birth_prior(&self) -> BirthPrior {
+        BirthPrior {
+            half: self.birth_half,
+            pos_std: self.birth_pos_std,
+            vel_std: self.birth_vel_std,
+            shape_std: self.birth_shape_std,
+        }
+    }
+}

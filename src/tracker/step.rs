@@ -1,0 +1,621 @@
+//! The tracker: a pool of tracks and the per-frame step that runs the
+//! pipeline stages in order.
+
+use crate::model::area::Area;
+use crate::model::camera::Camera;
+use crate::model::frame::{Frame, TrackEstimate};
+use crate::model::skeleton::Skeleton;
+use crate::tracker::associate::{
+    associate, box_innovation, candidates, AssocParams, AssocScratch, Association, Candidate, Match,
+};
+use crate::tracker::birth::{distinct_cameras, mean_shift, one_per_camera, BirthPoint, BirthPrior};
+use crate::tracker::keypoints::{apply_body_prior, initial_keypoints, KeypointInit};
+use crate::tracker::lifecycle::{delete_lost, remove_duplicates};
+use crate::tracker::measurement::BoxSigmaPoints;
+use crate::tracker::motion::{shape_jump, MotionModel};
+use crate::tracker::params::TrackerParams;
+use crate::tracker::state::{Gaussian, Keypoint, Track, CENTRE, KIN_DIM, KP_DIM};
+use crate::tracker::ukf::Weights;
+use crate::tracker::update::{update_box, update_floor_contact, update_keypoints, KeypointParams};
+use nalgebra::Vector2;
+use rayon::prelude::*;
+
+/// Work, in box unscented transforms (about 1 us each), from which a stage
+/// runs in parallel when `step` is called from outside any rayon pool: then
+/// every parallel stage puts the calling thread to sleep and wakes it again,
+/// tens of microseconds on a shared 2-core machine. CMC1 (3 people, 4
+/// cameras) ran at 44-48 k frames/s on one thread but 31-47 k when its
+/// frames with 4 tracks went parallel.
+const PARALLEL_TRANSFORMS: usize = 24;
+
+/// The same threshold when `step` runs on a rayon worker (see
+/// [`frame_loop_pool`]): handing work to the other workers is a work steal.
+/// CMC2 (10 people, 40 transforms a frame): 9.4-11.3 k frames/s at 24 and
+/// 12.5-13.9 k at 6, inside a pool. CMC1 (12-16 a frame) gains nothing from
+/// going parallel even there: 38 k at 16 against 44 k on one thread.
+const PARALLEL_TRANSFORMS_IN_POOL: usize = 20;
+
+/// The parallel threshold for the calling thread.
+fn parallel_from() -> usize {
+    if rayon::current_thread_index().is_some() {
+        PARALLEL_TRANSFORMS_IN_POOL
+    } else {
+        PARALLEL_TRANSFORMS
+    }
+}
+
+/// A thread pool to run a whole frame loop in (`pool.install(|| ...)`): the
+/// tracker's parallel stages then hand work to the pool's other workers by
+/// work stealing instead of waking a sleeping caller twice per stage. Its
+/// size is rayon's default (`RAYON_NUM_THREADS`, else the number of cores).
+pub fn frame_loop_pool() -> crate::Result<rayon::ThreadPool> {
+    rayon::ThreadPoolBuilder::new()
+        .thread_name(|i| format!("track-{i}"))
+        .build()
+        .map_err(|e| crate::Error::Internal(format!("cannot start the tracker's threads: {e}")))
+}
+
+/// Keypoint updates that cost about one box transform.
+const KEYPOINTS_PER_TRANSFORM: usize = 8;
+
+/// A match waiting for its track's update.
+struct PendingUpdate<'a> {
+    camera: usize,
+    candidate: &'a Candidate<'a>,
+    assigned: Match,
+}
+
+/// Indices of pending updates grouped by track, each group in the order
+/// the updates were filed: track `t`'s are `order[start[t]..start[t + 1]]`.
+struct ByTrack {
+    start: Vec<usize>,
+    order: Vec<usize>,
+}
+
+/// Counting sort of `pending` by track (stable).
+fn group_by_track(pending: &[PendingUpdate], tracks: usize) -> ByTrack {
+    let mut start = vec![0; tracks + 1];
+    for u in pending {
+        start[u.assigned.track + 1] += 1;
+    }
+    for t in 0..tracks {
+        start[t + 1] += start[t];
+    }
+    let mut next = start.clone();
+    let mut order = vec![0; pending.len()];
+    for (i, u) in pending.iter().enumerate() {
+        order[next[u.assigned.track]] = i;
+        next[u.assigned.track] += 1;
+    }
+    ByTrack { start, order }
+}
+
+/// Counters of everything the run did not treat as an error.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct Stats {
+    /// Frames processed.
+    pub frames: usize,
+    /// Tracks born.
+    pub tracks_started: usize,
+    /// Lost (tentative) tracks taken up again by a birth near them.
+    pub tracks_reidentified: usize,
+    /// Tracks deleted after too many missed frames.
+    pub tracks_deleted_lost: usize,
+    /// Tracks deleted as duplicates of an older track.
+    pub tracks_deleted_duplicate: usize,
+    /// Detections below the score threshold.
+    pub low_score: usize,
+    /// Detections whose floor point is outside the area (or above the horizon).
+    pub outside_area: usize,
+    /// Detections that updated a track.
+    pub associated: usize,
+    /// Used detections whose box reaches past the image border (kept, and
+    /// counted so a user sees how often people are cut by the border).
+    pub boxes_partly_outside_image: usize,
+    /// Keypoints of used detections with score 0 (not found; skipped).
+    pub keypoints_not_found: usize,
+    /// Frames in which every camera was off.
+    pub frames_all_cameras_off: usize,
+    /// Keypoint measurements rejected by the innovation gate.
+    pub keypoints_gated: usize,
+}
+
+/// An online multi-camera tracker.
+pub struct Tracker {
+    params: TrackerParams,
+    min_score: f64,
+    cameras: Vec<Camera>,
+    area: Option<Area>,
+    motion: MotionModel,
+    kin_weights: Weights,
+    kp_weights: Weights,
+    assoc: AssocParams,
+    keypoint: KeypointParams,
+    prior: BirthPrior,
+    skeleton: Option<Skeleton>,
+    kp_init: KeypointInit,
+    tracks: Vec<Track>,
+    /// Association buffers, one per camera.
+    scratch: Vec<AssocScratch>,
+    max_misses: usize,
+    next_id: u64,
+    stats: Stats,
+}
+
+impl Tracker {
+    /// A tracker over `cameras`; detections below `min_score` are ignored.
+    pub fn new(
+        params: &TrackerParams,
+        min_score: f64,
+        cameras: Vec<Camera>,
+        area: Option<Area>,
+    ) -> Tracker {
+        let ut = params.ut_params();
+        Tracker {
+            params: params.clone(),
+            min_score,
+            cameras,
+            area,
+            motion: MotionModel::new(&params.motion_noise(), 1.0 / params.fps),
+            kin_weights: Weights::new(KIN_DIM, &ut),
+            kp_weights: Weights::new(KP_DIM, &ut),
+            assoc: params.assoc_params(),
+            keypoint: params.keypoint_params(),
+            prior: params.birth_prior(),
+            skeleton: None,
+            kp_init: params.keypoint_init(),
+            tracks: Vec::new(),
+            scratch: Vec::new(),
+            max_misses: (params.max_missed_seconds * params.fps).round() as usize,
+            next_id: 1,
+            stats: Stats::default(),
+        }
+    }
+
+    /// Tracks keypoints of this convention too (`None`: boxes only).
+    pub fn with_skeleton(mut self, skeleton: Option<Skeleton>) -> Tracker {
+        self.skeleton = skeleton;
+        self
+    }
+
+    /// The cameras, in calibration order.
+    pub fn cameras(&self) -> &[Camera] {
+        &self.cameras
+    }
+
+    /// Counters so far.
+    pub fn stats(&self) -> &Stats {
+        &self.stats
+    }
+
+    /// The current track pool (active and tentative).
+    pub fn tracks(&self) -> &[Track] {
+        &self.tracks
+    }
+
+    /// Processes one frame and returns the estimates of new and active
+    /// tracks, sorted by id. Call it for every frame, even an empty one.
+    pub fn step(&mut self, frame: &Frame) -> Vec<TrackEstimate> {
+        self.stats.frames += 1;
+        self.predict();
+        let views = self.candidates(frame);
+        let (detected, births) = self.associate_and_update(&views);
+        let any_camera_on = views.iter().any(Option::is_some);
+        if !any_camera_on {
+            self.stats.frames_all_cameras_off += 1;
+        }
+        self.mark_missed(&detected, any_camera_on);
+        self.birth(frame.number, &views, &births);
+        self.retire();
+        self.estimates()
+    }
+
+    /// Associates every camera that is on and updates the matched tracks;
+    /// returns which tracks were detected and the unassigned detections.
+    fn associate_and_update<'a>(
+        &mut self,
+        views: &'a [Option<Vec<Candidate<'a>>>],
+    ) -> (Vec<bool>, Vec<BirthPoint>) {
+        let n = self.tracks.len();
+        let mut detected = vec![false; n];
+        let mut births = Vec::new();
+        let mut pending = Vec::new();
+        // The buffers are taken out of `self` while `self` is borrowed.
+        let mut scratch = std::mem::take(&mut self.scratch);
+        scratch.resize_with(views.len(), AssocScratch::default);
+        if self.params.sequential_cameras {
+            for (c, view) in views.iter().enumerate() {
+                if let Some(cands) = view {
+                    let sigmas = self.box_sigma_points();
+                    let assoc = self.associate(&sigmas, c, cands, &mut scratch[c]);
+                    self.collect(c, cands, assoc, &mut pending, &mut detected, &mut births);
+                    // Each camera was scored against the state the cameras
+                    // before it left: its innovations are current.
+                    self.apply_updates(&pending, &scratch, true);
+                    pending.clear();
+                }
+            }
+            self.scratch = scratch;
+            return (detected, births);
+        }
+        // The cameras' assignments are independent: spread them over the
+        // cores when there is enough work to pay for the hand-off.
+        let work = views.iter().flatten().count() * self.tracks.len();
+        // Every camera scores a track from the same prediction: its sigma
+        // points are computed once here, not once per camera.
+        let sigmas = self.box_sigma_points();
+        let one = |(c, (v, scratch)): (usize, (&Option<Vec<Candidate>>, &mut AssocScratch))| {
+            v.as_ref()
+                .map(|cands| self.associate(&sigmas, c, cands, scratch))
+        };
+        let assocs: Vec<_> = if work >= parallel_from() {
+            views
+                .par_iter()
+                .zip(&mut scratch)
+                .enumerate()
+                .map(one)
+                .collect()
+        } else {
+            views
+                .iter()
+                .zip(&mut scratch)
+                .enumerate()
+                .map(one)
+                .collect()
+        };
+        for (c, (view, assoc)) in views.iter().zip(assocs).enumerate() {
+            if let (Some(cands), Some(assoc)) = (view, assoc) {
+                self.collect(c, cands, assoc, &mut pending, &mut detected, &mut births);
+            }
+        }
+        self.apply_updates(&pending, &scratch, false);
+        self.scratch = scratch;
+        (detected, births)
+    }
+
+    /// Deletes lost tracks and duplicates, counting both.
+    fn retire(&mut self) {
+        let before = self.tracks.len();
+        delete_lost(&mut self.tracks, self.max_misses);
+        let lost = before - self.tracks.len();
+        remove_duplicates(
+            &mut self.tracks,
+            self.params.duplicate_iou,
+            self.params.duplicate_keypoint_distance,
+        );
+        self.stats.tracks_deleted_lost += lost;
+        self.stats.tracks_deleted_duplicate += before - lost - self.tracks.len();
+    }
+
+    fn predict(&mut self) {
+        for t in &mut self.tracks {
+            self.motion.predict_kin(&mut t.kin);
+            if self.params.floor_std > 0.0 {
+                update_floor_contact(t, self.params.floor_std, &self.kin_weights);
+            }
+            for kp in &mut t.keypoints {
+                self.motion.predict_keypoint(&mut kp.state);
+            }
+            if let Some(sk) = &self.skeleton {
+                apply_body_prior(t, sk, &self.kp_init);
+            }
+        }
+    }
+
+    /// Per camera, the usable detections (`None` for a camera that is off).
+    fn candidates<'a>(&mut self, frame: &'a Frame) -> Vec<Option<Vec<Candidate<'a>>>> {
+        let area = self.area.as_ref();
+        let inside = |x: f64, y: f64| area.is_none_or(|a| a.contains(x, y));
+        let mut out = Vec::with_capacity(self.cameras.len());
+        for (c, camera) in self.cameras.iter().enumerate() {
+            let Some(Some(dets)) = frame.views.get(c) else {
+                out.push(None);
+                continue;
+            };
+            let (cands, outside) =
+                candidates(dets, camera, self.min_score, &self.params.box_std, inside);
+            self.stats.low_score += dets.len() - cands.len() - outside;
+            self.stats.outside_area += outside;
+            for c in &cands {
+                let [l, t, w, h] = c.det.bbox;
+                if l < 0.0 || t < 0.0 || l + w > camera.width || t + h > camera.height {
+                    self.stats.boxes_partly_outside_image += 1;
+                }
+                self.stats.keypoints_not_found +=
+                    c.det.keypoints.iter().filter(|k| k[2] <= 0.0).count();
+            }
+            out.push(Some(cands));
+        }
+        out
+    }
+
+    /// Associates camera `c`'s candidates with the tracks whose box sigma
+    /// points are `sigmas`.
+    fn associate(
+        &self,
+        sigmas: &[Option<BoxSigmaPoints>],
+        c: usize,
+        cands: &[Candidate],
+        scratch: &mut AssocScratch,
+    ) -> Association {
+        associate(
+            &self.tracks,
+            sigmas,
+            &self.cameras[c],
+            cands,
+            &self.kin_weights,
+            &self.assoc,
+            scratch,
+        )
+    }
+
+    /// The box sigma points of every track's current state.
+    fn box_sigma_points(&self) -> Vec<Option<BoxSigmaPoints>> {
+        self.tracks
+            .iter()
+            .map(|t| BoxSigmaPoints::new(&t.kin, &self.kin_weights))
+            .collect()
+    }
+
+    /// Files camera `c`'s matches under their tracks and its unmatched
+    /// candidates as birth points.
+    fn collect<'a>(
+        &mut self,
+        c: usize,
+        cands: &'a [Candidate<'a>],
+        assoc: Association,
+        pending: &mut Vec<PendingUpdate<'a>>,
+        detected: &mut [bool],
+        births: &mut Vec<BirthPoint>,
+    ) {
+        self.stats.associated += assoc.matches.len();
+        for m in assoc.matches {
+            detected[m.track] = true;
+            pending.push(PendingUpdate {
+                camera: c,
+                candidate: &cands[m.candidate],
+                assigned: m,
+            });
+        }
+        let min = self.params.birth_min_score;
+        births.extend(
+            assoc
+                .unmatched
+                .iter()
+                .filter(|&&j| cands[j].det.score >= min)
+                .map(|&j| BirthPoint {
+                    floor: cands[j].floor,
+                    camera: c,
+                    candidate: j,
+                }),
+        );
+    }
+
+    /// Updates every track from its pending matches (in camera order), whose
+    /// innovations are in `scratch`. With `current` false only a track's
+    /// first match was scored against its current state; the later ones were
+    /// scored against the prediction, which the earlier cameras' updates have
+    /// changed, so their box is predicted again. Tracks do not interact here,
+    /// so they are updated in parallel when there is enough work.
+    fn apply_updates(
+        &mut self,
+        pending: &[PendingUpdate],
+        scratch: &[AssocScratch],
+        current: bool,
+    ) {
+        let Tracker {
+            tracks,
+            cameras,
+            kin_weights,
+            kp_weights,
+            assoc,
+            keypoint,
+            stats,
+            ..
+        } = self;
+        let by_track = group_by_track(pending, tracks.len());
+        let one = |(t, track): (usize, &mut Track)| -> usize {
+            let mut gated = 0;
+            for (k, &u) in by_track.order[by_track.start[t]..by_track.start[t + 1]]
+                .iter()
+                .enumerate()
+            {
+                let u = &pending[u];
+                let camera = &cameras[u.camera];
+                let m = &u.assigned;
+                if m.shape_jump {
+                    track.kin = shape_jump(&track.kin, assoc.shape_jump_std);
+                }
+                let scored = scratch[u.camera].innovation(m);
+                match scored {
+                    Some(inn) if current || k == 0 => update_box(track, inn, &u.candidate.z),
+                    _ => {
+                        if let Some(inn) = box_innovation(&track.kin, camera, kin_weights, assoc) {
+                            update_box(track, &inn, &u.candidate.z);
+                        }
+                    }
+                }
+                gated += update_keypoints(track, camera, u.candidate.det, kp_weights, keypoint);
+            }
+            gated
+        };
+        // Every match but a track's first predicts its box again, and every
+        // match updates the keypoints.
+        let keypoints = tracks.first().map_or(0, |t| t.keypoints.len());
+        let matched = by_track.start.windows(2).filter(|w| w[1] > w[0]).count();
+        let again = if current { 0 } else { pending.len() - matched };
+        let work = again + pending.len() * keypoints / KEYPOINTS_PER_TRANSFORM;
+        stats.keypoints_gated += if work >= parallel_from() {
+            tracks.par_iter_mut().enumerate().map(one).sum::<usize>()
+        } else {
+            tracks.iter_mut().enumerate().map(one).sum::<usize>()
+        };
+    }
+
+    fn mark_missed(&mut self, detected: &[bool], any_camera_on: bool) {
+        for (t, &d) in self.tracks.iter_mut().zip(detected) {
+            if d {
+                t.misses = 0;
+                t.hits += 1;
+            } else if any_camera_on {
+                t.misses += 1;
+            }
+        }
+    }
+
+    /// Starts a track for every mean-shift group seen by enough cameras and
+    /// far enough from existing tracks, refined by the group's boxes.
+    fn birth(&mut self, frame: i64, views: &[Option<Vec<Candidate>>], points: &[BirthPoint]) {
+        let floors: Vec<Vector2<f64>> = points.iter().map(|p| p.floor).collect();
+        for group in mean_shift(&floors, self.params.birth_bandwidth) {
+            if distinct_cameras(points, &group) < self.params.birth_min_cameras {
+                continue;
+            }
+            let chosen = one_per_camera(points, &group);
+            let Some((kin, keypoints)) = self.new_person(&chosen, views) else {
+                continue;
+            };
+            let centre = Vector2::new(kin.mean[CENTRE], kin.mean[CENTRE + 1]);
+            // A person appearing where a track was recently lost is that
+            // person again: re-identify instead of starting a new identity.
+            if let Some(lost) = self.lost_near(centre) {
+                let t = &mut self.tracks[lost];
+                t.kin = kin;
+                t.keypoints = keypoints;
+                t.misses = 0;
+                t.hits += 1;
+                self.stats.tracks_reidentified += 1;
+                continue;
+            }
+            self.tracks.push(Track {
+                id: self.next_id,
+                kin,
+                keypoints,
+                born: frame,
+                misses: 0,
+                hits: 1,
+            });
+            self.next_id += 1;
+            self.stats.tracks_started += 1;
+        }
+    }
+
+    /// The state of a person seen by the birth points `chosen` (one per
+    /// camera), or `None` when they are not a new person: too few of the
+    /// cameras that see the spot agree, or the spot (before or after the
+    /// boxes refine it) is an active track's.
+    fn new_person(
+        &self,
+        chosen: &[BirthPoint],
+        views: &[Option<Vec<Candidate>>],
+    ) -> Option<(Gaussian<KIN_DIM>, Vec<Keypoint>)> {
+        let centre = chosen.iter().map(|p| p.floor).sum::<Vector2<f64>>() / chosen.len() as f64;
+        let agreeing = chosen.len() as f64;
+        if agreeing < self.params.birth_min_fraction * self.seeing(centre, views) as f64
+            || self.near_active(centre)
+        {
+            return None;
+        }
+        let detections: Vec<(&Camera, &Candidate)> = chosen
+            .iter()
+            .filter_map(|p| {
+                Some((
+                    &self.cameras[p.camera],
+                    &views[p.camera].as_ref()?[p.candidate],
+                ))
+            })
+            .collect();
+        let mut kin = self.prior.kinematics(centre);
+        for (camera, cand) in &detections {
+            if let Some(inn) = box_innovation(&kin, camera, &self.kin_weights, &self.assoc) {
+                crate::tracker::ukf::ukf_update(&mut kin, &inn, &cand.z);
+            }
+        }
+        // The boxes can move the new track onto an existing one: then the
+        // group was that person's leftovers, not a new person.
+        if self.near_active(Vector2::new(kin.mean[CENTRE], kin.mean[CENTRE + 1])) {
+            return None;
+        }
+        let keypoints = match &self.skeleton {
+            Some(sk) => {
+                let dets: Vec<_> = detections.iter().map(|(cam, c)| (*cam, c.det)).collect();
+                initial_keypoints(sk, &kin.mean, &dets, &self.kp_init)
+            }
+            None => Vec::new(),
+        };
+        Some((kin, keypoints))
+    }
+
+    /// Cameras that are on and would see a standing person at `floor`
+    /// (their centre projects into the image).
+    fn seeing(&self, floor: Vector2<f64>, views: &[Option<Vec<Candidate>>]) -> usize {
+        let centre = nalgebra::Vector3::new(floor.x, floor.y, self.params.birth_half[2]);
+        self.cameras
+            .iter()
+            .zip(views)
+            .filter(|(cam, view)| {
+                view.is_some()
+                    && cam.project(&centre).is_some_and(|px| {
+                        px.x >= 0.0 && px.y >= 0.0 && px.x < cam.width && px.y < cam.height
+                    })
+            })
+            .count()
+    }
+
+    fn floor_distance(t: &Track, floor: Vector2<f64>) -> f64 {
+        let c = t.kin.centre();
+        (Vector2::new(c.x, c.y) - floor).norm()
+    }
+
+    fn near_active(&self, floor: Vector2<f64>) -> bool {
+        self.tracks
+            .iter()
+            .any(|t| t.is_active() && Self::floor_distance(t, floor) < self.params.birth_exclusion)
+    }
+
+    /// The tentative track that best explains a birth at `floor`: within its
+    /// re-identification radius, which grows with the time it has been lost
+    /// (its person kept walking while the track stood still), and closest
+    /// relative to that radius.
+    fn lost_near(&self, floor: Vector2<f64>) -> Option<usize> {
+        let dt = 1.0 / self.params.fps;
+        self.tracks
+            .iter()
+            .enumerate()
+            .filter(|(_, t)| !t.is_active())
+            .map(|(i, t)| {
+                let radius =
+                    self.params.reid_radius + self.params.reid_speed * dt * t.misses as f64;
+                (i, Self::floor_distance(t, floor) / radius)
+            })
+            .filter(|&(_, ratio)| ratio < 1.0)
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(i, _)| i)
+    }
+
+    fn estimates(&self) -> Vec<TrackEstimate> {
+        let mut out: Vec<TrackEstimate> = self
+            .tracks
+            .iter()
+            .filter(|t| t.is_active())
+            .map(|t| {
+                let (c, h) = (t.kin.centre(), t.kin.half_axes());
+                TrackEstimate {
+                    id: t.id,
+                    centre: [c.x, c.y, c.z],
+                    half: [h.x, h.y, h.z],
+                    keypoints: t
+                        .keypoints
+                        .iter()
+                        .map(|k| {
+                            let p = k.position();
+                            ([p.x, p.y, p.z], k.observed)
+                        })
+                        .collect(),
+                }
+            })
+            .collect();
+        out.sort_by_key(|e| e.id);
+        out
+    }
+}
