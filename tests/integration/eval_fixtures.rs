@@ -1,23 +1,22 @@
 //! Reproduces the independently computed scores in `../shared/fixtures/`
 //! (py-motmetrics 1.4.0 for CLEAR MOT and IDF1, an independent OSPA(2), and
-//! the Shelf PCP / MPJPE protocol). Expected numbers are read at test time.
+//! the Shelf PCP / MPJPE protocol). Expected numbers are read at test time;
+//! without `../shared` the tests say `skipped:` and pass.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use serde_json::Value;
 use track::eval::mot::{self, Distance};
 use track::eval::pose::{self, JointSet};
 
-/// `../shared/fixtures/<rel>` relative to the crate root.
-fn fixture(rel: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/fixtures")
-        .join(rel)
+/// `../shared/fixtures/<rel>`, or `None` (after saying `skipped:`) when the
+/// shared fixtures are not beside the project.
+fn fixture(rel: &str, test: &str) -> Option<PathBuf> {
+    super::paths::shared(&format!("fixtures/{rel}"), test)
 }
 
-fn expected(rel: &str) -> Value {
-    let path = fixture(rel);
-    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+fn expected(path: &Path) -> Value {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
@@ -36,13 +35,16 @@ fn close(failures: &mut Vec<String>, what: String, got: f64, want: f64, toleranc
 
 #[test]
 fn mot_fixture_scores_reproduce() {
-    let all = expected("mot/expected.json");
-    let gt = mot::read_boxes(&fixture("mot/gt.txt")).unwrap();
+    let Some(dir) = fixture("mot", "mot_fixture_scores_reproduce") else {
+        return;
+    };
+    let all = expected(&dir.join("expected.json"));
+    let gt = mot::read_boxes(&dir.join("gt.txt")).unwrap();
     let mut failures = Vec::new();
     let files = all.as_object().expect("expected.json is an object");
     assert!(!files.is_empty());
     for (file, protocols) in files {
-        let est = mot::read_boxes(&fixture(&format!("mot/{file}"))).unwrap();
+        let est = mot::read_boxes(&dir.join(file)).unwrap();
         for (name, want) in protocols.as_object().unwrap() {
             let distance: Distance = name.parse().unwrap();
             let got = mot::evaluate(&gt, &est, distance, distance.default_threshold());
@@ -80,18 +82,18 @@ fn mot_fixture_scores_reproduce() {
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
-/// `../shared/data/<rel>` relative to the crate root.
-fn data(rel: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data")
-        .join(rel)
-}
-
 #[test]
 fn pose_fixture_scores_reproduce() {
-    let want = expected("pose/expected.json");
-    let gt = pose::read_poses(&data("shelf/gt_pose3d.csv")).unwrap();
-    let est = pose::read_poses(&fixture("pose/est_shelf15.csv")).unwrap();
+    let test = "pose_fixture_scores_reproduce";
+    let (Some(dir), Some(gt)) = (
+        fixture("pose", test),
+        super::paths::shared("data/shelf/gt_pose3d.csv", test),
+    ) else {
+        return;
+    };
+    let want = expected(&dir.join("expected.json"));
+    let gt = pose::read_poses(&gt).unwrap();
+    let est = pose::read_poses(&dir.join("est_shelf15.csv")).unwrap();
     let got = pose::evaluate_shelf(&gt, &est, JointSet::Shelf15);
     eprintln!("{}", pose::format_table(&got));
     let got_json = serde_json::to_value(&got).unwrap();

@@ -3,10 +3,7 @@
 //! `tests/data/fuzz/<reader>/`: each must now be rejected as bad input
 //! (exit code 2) without a panic.
 
-#[path = "fuzz_common/mod.rs"]
-mod fuzz_common;
-
-use fuzz_common::{cameras, feed, judge, scratch, Reader};
+use super::fuzz_common::{cameras, feed, judge, scratch, Reader};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::Path;
 

@@ -8,15 +8,11 @@ use nalgebra::Vector3;
 use track::io::{self, DetectionFormat, ReadOptions};
 use track::{Camera, Error, Frame, Result};
 
+use super::paths;
+
 fn fixture(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("tests/data/io")
-        .join(rel)
-}
-
-fn shared(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data")
         .join(rel)
 }
 
@@ -86,11 +82,15 @@ fn real_camera_files_are_sensible() {
         "wildtrack/cameras.json",
     ];
     for rel in files {
-        let path = shared(rel);
-        if !path.exists() {
-            eprintln!("skipping {rel}: not present");
-            continue;
-        }
+        // The CMC calibrations ship in data/; Shelf and WILDTRACK are shared.
+        let path = if rel.starts_with("cmc/") {
+            paths::data(rel)
+        } else {
+            match paths::shared(&format!("data/{rel}"), "every real calibration loads") {
+                Some(p) => p,
+                None => continue,
+            }
+        };
         let cams = io::load_cameras(&path).unwrap();
         let expected = match rel {
             "shelf/cameras.json" => 5,
@@ -135,11 +135,12 @@ fn real_camera_files_are_sensible() {
 /// Ground-truth people of CMC1 project into at least one image.
 #[test]
 fn cmc1_ground_truth_projects_into_the_images() {
-    let dir = shared("cmc/CMC1");
-    if !dir.exists() {
-        eprintln!("skipping: {} not present", dir.display());
+    let Some(dir) = paths::shared(
+        "data/cmc/CMC1",
+        "cmc1_ground_truth_projects_into_the_images",
+    ) else {
         return;
-    }
+    };
     let cams = io::load_cameras(&dir.join("cameras.json")).unwrap();
     let gt = std::fs::read_to_string(dir.join("gt_world.txt")).unwrap();
     let mut rows = 0;
@@ -226,11 +227,7 @@ fn broken_motchallenge_files_name_file_line_and_field() {
 
 #[test]
 fn motchallenge_on_real_cmc1() {
-    let dir = shared("cmc/CMC1");
-    if !dir.exists() {
-        eprintln!("skipping: {} not present", dir.display());
-        return;
-    }
+    let dir = paths::data("cmc/CMC1");
     let cams = io::load_cameras(&dir.join("cameras.json")).unwrap();
     let paths: Vec<PathBuf> = cams
         .iter()
@@ -335,11 +332,9 @@ fn broken_openpose_files_are_named() {
 
 #[test]
 fn openpose_on_real_shelf() {
-    let root = shared("shelf");
-    if !root.join("openpose").exists() {
-        eprintln!("skipping: {} not present", root.display());
+    let Some(root) = paths::shared("data/shelf", "openpose_on_real_shelf") else {
         return;
-    }
+    };
     let cams = io::load_cameras(&root.join("cameras.json")).unwrap();
     let dirs: Vec<PathBuf> = (0..5)
         .map(|i| root.join(format!("openpose/Camera{i}")))
@@ -484,11 +479,7 @@ fn native_stream_from_reader_yields_at_end_line() {
 
 #[test]
 fn native_writer_round_trips_the_real_cmc1_detections() {
-    let dir = shared("cmc/CMC1");
-    if !dir.exists() {
-        eprintln!("skipping: {} not present", dir.display());
-        return;
-    }
+    let dir = paths::data("cmc/CMC1");
     let cams = io::load_cameras(&dir.join("cameras.json")).unwrap();
     let paths: Vec<PathBuf> = cams
         .iter()

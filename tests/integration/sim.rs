@@ -279,12 +279,8 @@ fn read_cameras(path: &Path) -> Vec<Camera> {
 
 #[test]
 fn person_at_cmc1_room_centre_is_seen_by_all_cameras() {
-    let path = Path::new("../shared/data/cmc/CMC1/cameras.json");
-    if !path.exists() {
-        eprintln!("skipped: {} not found", path.display());
-        return;
-    }
-    let cams = read_cameras(path);
+    let path = super::paths::data("cmc/CMC1/cameras.json");
+    let cams = read_cameras(&path);
     assert_eq!(cams.len(), 4);
     let (cx, cy) = (7.67 / 2.0, 3.41 / 2.0);
     let cfg = SimConfig {

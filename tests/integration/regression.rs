@@ -1,30 +1,20 @@
-//! Accuracy regressions on the recorded sequences in `../shared/data`
-//! (CMC1-5 boxes, Shelf OpenPose keypoints), run through the same library
-//! path as `track --config configs/<seq>.toml`.
+//! Accuracy regressions against the ground truth in `../shared/data` (CMC1-2
+//! boxes scored against `gt_world.txt`, Shelf OpenPose keypoints against the
+//! Shelf poses), run through the same library path as `track --config
+//! configs/<seq>.toml`; and the simulated scenes, which need no data.
 //!
 //! Thresholds are those the project committed to (issue "The tracker end to
 //! end" and "3D poses"), below what the tracker measures today, so a change
-//! that loses accuracy fails here. Without `../shared/data` the tests say so
-//! and pass: the data is not part of the repository, and CI has it.
+//! that loses accuracy fails here. Without `../shared` the tests say
+//! `skipped:` and pass: the ground truth is not part of the repository, and
+//! CI has it. The CMC inputs themselves ship in `data/` (see `recorded.rs`).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use track::app::config::Config;
 use track::app::pipeline::{self, RunOptions, RunSummary};
 use track::eval::{mot, pose};
 
-fn root() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn shared() -> Option<PathBuf> {
-    let p = root().join("../shared/data");
-    if p.is_dir() {
-        Some(p)
-    } else {
-        eprintln!("skipped: {} not found", p.display());
-        None
-    }
-}
+use super::paths::{root, shared};
 
 /// Runs `configs/<name>.toml` with outputs in a fresh temp folder.
 fn run(name: &str) -> (RunSummary, PathBuf) {
@@ -39,23 +29,24 @@ fn run(name: &str) -> (RunSummary, PathBuf) {
     (summary, dir)
 }
 
-fn mot_scores(seq: &str, name: &str) -> mot::MotScores {
-    let data = shared().unwrap();
+/// Scores `configs/<name>.toml` against `seq`'s ground truth, or `None`
+/// (skipped) without `../shared`.
+fn mot_scores(seq: &str, name: &str, test: &str) -> Option<mot::MotScores> {
+    let gt = shared(&format!("data/cmc/{seq}/gt_world.txt"), test)?;
     let (_, dir) = run(name);
-    let gt = mot::read_boxes(&data.join(format!("cmc/{seq}/gt_world.txt"))).unwrap();
+    let gt = mot::read_boxes(&gt).unwrap();
     let est = mot::read_boxes(&dir.join("tracks.csv")).unwrap();
     let scores = mot::evaluate(&gt, &est, mot::Distance::Giou, 0.5);
     eprintln!("{seq}:\n{}", mot::format_table(&scores));
     std::fs::remove_dir_all(dir).ok();
-    scores
+    Some(scores)
 }
 
 #[test]
 fn cmc1_reaches_mota_99_idf1_99() {
-    if shared().is_none() {
+    let Some(s) = mot_scores("CMC1", "cmc1", "cmc1_reaches_mota_99_idf1_99") else {
         return;
-    }
-    let s = mot_scores("CMC1", "cmc1");
+    };
     assert!(
         s.mota >= 99.0 && s.idf1 >= 99.0,
         "CMC1 MOTA {} IDF1 {}",
@@ -66,10 +57,9 @@ fn cmc1_reaches_mota_99_idf1_99() {
 
 #[test]
 fn cmc2_reaches_mota_97_idf1_90() {
-    if shared().is_none() {
+    let Some(s) = mot_scores("CMC2", "cmc2", "cmc2_reaches_mota_97_idf1_90") else {
         return;
-    }
-    let s = mot_scores("CMC2", "cmc2");
+    };
     assert!(
         s.mota >= 97.0 && s.idf1 >= 90.0,
         "CMC2 MOTA {} IDF1 {}",
@@ -78,38 +68,13 @@ fn cmc2_reaches_mota_97_idf1_90() {
     );
 }
 
-/// No ground truth for CMC3-5: the number of identities started must stay
-/// within twice the number of people, so people who jump, fall or hide keep
-/// their identity. CMC3 (15 people) is only checked to run and stay sane.
-#[test]
-fn cmc3_to_cmc5_keep_identities() {
-    if shared().is_none() {
-        return;
-    }
-    for (name, people) in [("cmc3", 15), ("cmc4", 3), ("cmc5", 7)] {
-        let (s, dir) = run(name);
-        eprintln!(
-            "{name}: {} frames, {} tracks started",
-            s.frames, s.tracks_started
-        );
-        assert!(
-            s.frames > 100 && s.rows_output > 0,
-            "{name} produced nothing"
-        );
-        assert!(
-            s.tracks_started <= 2 * people,
-            "{name}: {} tracks started for {people} people",
-            s.tracks_started
-        );
-        std::fs::remove_dir_all(dir).ok();
-    }
-}
-
 #[test]
 fn shelf_pcp_at_least_93_and_no_actor_below_88() {
-    let Some(data) = shared() else { return };
+    let Some(data) = shared("data/shelf", "shelf_pcp_at_least_93_and_no_actor_below_88") else {
+        return;
+    };
     let (summary, dir) = run("shelf");
-    let gt = pose::read_poses(&data.join("shelf/gt_pose3d.csv")).unwrap();
+    let gt = pose::read_poses(&data.join("gt_pose3d.csv")).unwrap();
     let est = pose::read_poses(&dir.join("poses.csv")).unwrap();
     let s = pose::evaluate_shelf(&gt, &est, pose::JointSet::Body25);
     eprintln!(

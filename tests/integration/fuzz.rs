@@ -10,10 +10,7 @@
 //! `target/fuzz-failures/<reader>.bin`, ready to join the corpus under
 //! `tests/data/fuzz/<reader>/` (see `docs/fuzzing.md`).
 
-#[path = "fuzz_common/mod.rs"]
-mod fuzz_common;
-
-use fuzz_common::{cameras, feed, judge, mutate, scratch, Op, Reader, NUMBERS, STRUCTURAL};
+use super::fuzz_common::{cameras, feed, judge, mutate, scratch, Op, Reader, NUMBERS, STRUCTURAL};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed, TestRunner};
 use std::panic::{catch_unwind, AssertUnwindSafe};

@@ -17,12 +17,6 @@ fn fixture(rel: &str) -> PathBuf {
         .join(rel)
 }
 
-fn shared(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data")
-        .join(rel)
-}
-
 fn temp_dir(tag: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("track-formats-{}-{tag}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
@@ -564,11 +558,12 @@ fn mot_and_easymocap_exports() {
 /// the same frames (same detections) as the OpenPose files themselves.
 #[test]
 fn shelf_in_alphapose_and_easymocap_layouts_reads_the_same() {
-    let root = shared("shelf");
-    if !root.exists() {
-        eprintln!("skipping: {} not present", root.display());
+    let Some(root) = super::paths::shared(
+        "data/shelf",
+        "shelf_in_alphapose_and_easymocap_layouts_reads_the_same",
+    ) else {
         return;
-    }
+    };
     let cams = io::load_cameras(&root.join("cameras.json")).unwrap();
     let op_paths: Vec<PathBuf> = cams
         .iter()
