@@ -7,9 +7,9 @@
 //! fresh [`Tracker`] over the whole sequence, exactly as `track run` does.
 //! Throughput is reported in frames per second.
 //!
-//! The data lives outside the repository (`../shared/data`); without it the
-//! bench prints a note and measures nothing, so `cargo bench` still works on
-//! a machine that only has the code.
+//! The CMC inputs ship in `data/`; Shelf lives outside the repository
+//! (`../shared/data`), and without it the bench prints a note and measures
+//! the CMC sequences only.
 //!
 //! Run: `cargo bench --bench tracker` (add `-- --measurement-time 2` for a
 //! quick look, or `-- cmc3` for one sequence).
@@ -85,14 +85,6 @@ fn configs() -> Vec<PathBuf> {
 }
 
 fn sequences(c: &mut Criterion) {
-    let data = root().join("../shared/data");
-    if !data.is_dir() {
-        println!(
-            "note: {} not found: skipping the whole-sequence benches",
-            data.display()
-        );
-        return;
-    }
     let pool = track::tracker::frame_loop_pool().expect("thread pool");
     let mut group = c.benchmark_group("sequence");
     // A whole sequence takes milliseconds to tens of milliseconds: ten

@@ -5,7 +5,7 @@
 //! what it rejects as bad input (exit code 2), never as an internal error.
 //!
 //! CI runs 256 cases per reader from a fixed seed (a few seconds in all).
-//! Locally, `TRACK_FUZZ_CASES=100000 TRACK_FUZZ_SEED=7 cargo test --test fuzz`
+//! Locally, `TRACK_FUZZ_CASES=100000 TRACK_FUZZ_SEED=7 cargo test --test integration fuzz`
 //! explores more; a failing input is shrunk and its bytes are written to
 //! `target/fuzz-failures/<reader>.bin`, ready to join the corpus under
 //! `tests/data/fuzz/<reader>/` (see `docs/fuzzing.md`).

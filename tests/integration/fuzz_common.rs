@@ -1,4 +1,4 @@
-//! What the fuzz tests (`tests/fuzz.rs`) and the regression corpus
+//! What the fuzz tests (`tests/integration/fuzz.rs`) and the regression corpus
 //! (`tests/fuzz_regressions.rs`) share: the seeds, the mutations, and one
 //! function per reader that feeds it a file's bytes.
 //!

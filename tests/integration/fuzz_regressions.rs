@@ -1,5 +1,5 @@
 //! The corpus of inputs that once crashed a reader or were rejected with the
-//! wrong exit code (found by `tests/fuzz.rs`), kept under
+//! wrong exit code (found by `tests/integration/fuzz.rs`), kept under
 //! `tests/data/fuzz/<reader>/`: each must now be rejected as bad input
 //! (exit code 2) without a panic.
 
