@@ -10,6 +10,7 @@
 
 pub mod mot;
 pub mod pose;
+pub mod pose_match;
 
 use std::path::Path;
 
