@@ -30,7 +30,8 @@ pub enum Command {
     Run(RunArgs),
     /// Score 3D tracks against ground truth: CLEAR MOT, IDF1, OSPA(2).
     Eval(EvalArgs),
-    /// Score 3D poses against ground truth: PCP per actor and limb, MPJPE.
+    /// Score 3D poses against ground truth: PCP and MPJPE (Shelf), MPJPE,
+    /// PCK, AP@K, false positives and IDF1 (any convention).
     EvalPose(EvalPoseArgs),
     /// Convert a config's detections (any format) to native JSON Lines.
     Convert(ConvertArgs),
@@ -121,12 +122,22 @@ pub struct EvalPoseArgs {
     /// Estimated poses `frame,id,joint,x,y,z[,observed]`.
     #[arg(long, value_name = "FILE")]
     pub poses: PathBuf,
-    /// Evaluation protocol (only `shelf`: actors 0-2, PCP with half-limb threshold).
+    /// Evaluation protocol: `shelf` (15 Shelf joints, actors 0-2, PCP with
+    /// half-limb threshold) or `generic` (any convention, joint index to
+    /// joint index: MPJPE, PCK, AP@25-150 mm, FP per frame, IDF1).
     #[arg(long, default_value = "shelf")]
     pub protocol: String,
-    /// Joint convention of the estimates.
-    #[arg(long, value_enum, default_value = "body25")]
-    pub joints: JointsArg,
+    /// Joint convention of the estimates (shelf: default body25; generic:
+    /// both files', default the ground truth's joint count).
+    #[arg(long, value_enum)]
+    pub joints: Option<JointsArg>,
+    /// PCK threshold, millimetres.
+    #[arg(long, value_name = "MM", default_value_t = 150.0)]
+    pub pck_mm: f64,
+    /// Poses farther apart than this (mean joint error, millimetres) never
+    /// match: false positives, MPJPE, PCK, IDF1, ID switches.
+    #[arg(long, value_name = "MM", default_value_t = 500.0)]
+    pub match_mm: f64,
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,

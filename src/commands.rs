@@ -10,6 +10,7 @@ use std::io::{BufReader, Write};
 use std::path::Path;
 use track::config::{Config, SimulationConfig};
 use track::demo::{self, DemoSummary};
+use track::eval::pose_match::{self, MatchOptions};
 use track::eval::{mot, pose};
 use track::pipeline::{self, RunOptions, RunSummary};
 use track::{sim, stream, Camera, Error, Result};
@@ -226,26 +227,70 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
 
 /// `track eval-pose`.
 pub fn eval_pose(args: &EvalPoseArgs) -> Result<()> {
-    if args.protocol != "shelf" {
-        return Err(Error::Config {
-            path: "<command line>".into(),
-            key: "--protocol".into(),
-            message: format!("unknown protocol `{}` (known: shelf)", args.protocol),
-        });
-    }
-    let gt = pose::read_poses(&args.gt)?;
-    let est = pose::read_poses(&args.poses)?;
-    let joints = match args.joints {
+    let joints = args.joints.map(|j| match j {
         JointsArg::Body25 => pose::JointSet::Body25,
         JointsArg::Coco17 => pose::JointSet::Coco17,
         JointsArg::Shelf15 => pose::JointSet::Shelf15,
-    };
-    let scores = pose::evaluate_shelf(&gt, &est, joints);
-    if args.json {
-        print_out(&json(&scores)?)
-    } else {
-        print_out(&pose::format_table(&scores))
+    });
+    for (key, v) in [("--pck-mm", args.pck_mm), ("--match-mm", args.match_mm)] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(Error::config(
+                "<command line>",
+                key,
+                format!("`{v}` is not a positive number of millimetres"),
+            ));
+        }
     }
+    let opts = MatchOptions {
+        match_mm: args.match_mm,
+        pck_mm: args.pck_mm,
+    };
+    match args.protocol.as_str() {
+        "shelf" => {
+            let joints = joints.unwrap_or(pose::JointSet::Body25);
+            let gt = pose::read_poses(&args.gt)?;
+            let est = pose::read_poses(&args.poses)?;
+            let what = format!("--joints {}", joints.name());
+            pose::check_joint_count(&args.poses, &est, joints.len(), &what)?;
+            let scores = pose::evaluate_shelf_with(&gt, &est, joints, &opts);
+            if args.json {
+                print_out(&json(&Protocol {
+                    protocol: "shelf",
+                    scores,
+                })?)
+            } else {
+                print_out(&pose::format_table(&scores))
+            }
+        }
+        "generic" => {
+            let (gt, est, count) = pose::read_generic_pair(&args.gt, &args.poses, joints)?;
+            let scores = pose::evaluate_generic(&gt.rows, &est.rows, count, &opts);
+            if args.json {
+                print_out(&json(&Protocol {
+                    protocol: "generic",
+                    scores,
+                })?)
+            } else {
+                print_out(&format!(
+                    "{count} joints\n{}",
+                    pose_match::format_table(&scores)
+                ))
+            }
+        }
+        other => Err(Error::Config {
+            path: "<command line>".into(),
+            key: "--protocol".into(),
+            message: format!("unknown protocol `{other}` (known: shelf, generic)"),
+        }),
+    }
+}
+
+/// Scores with the name of their protocol, for `--json`.
+#[derive(serde::Serialize)]
+struct Protocol<T: serde::Serialize> {
+    protocol: &'static str,
+    #[serde(flatten)]
+    scores: T,
 }
 
 /// `track convert`.

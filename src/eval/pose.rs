@@ -1,10 +1,18 @@
-//! PCP and MPJPE of 3D poses on the Shelf protocol.
+//! 3D pose scores: PCP and MPJPE on the Shelf protocol, and the generic
+//! protocol for any joint convention.
 //!
 //! This module owns reading ground-truth and estimated 3D poses
-//! ([`read_poses`]), mapping estimates in other joint conventions to the 15
-//! Shelf joints ([`JointSet`], including the synthesis of Shelf's neck and
-//! head top from BODY_25 / COCO keypoints, [`synthesize_head`]) and scoring
-//! ([`evaluate_shelf`]). The protocol is the one of `shared/data/README.md`.
+//! ([`read_poses`], [`read_generic`]), checking that a joint convention fits
+//! the files ([`check_joint_count`]), mapping estimates in other joint
+//! conventions to the 15 Shelf joints ([`JointSet`], including the synthesis
+//! of Shelf's neck and head top from BODY_25 / COCO keypoints,
+//! [`synthesize_head`]) and scoring ([`evaluate_shelf`], [`evaluate_generic`]).
+//! The Shelf protocol is the one of `shared/data/README.md`; matching,
+//! AP@K, false positives and identity scores come from [`super::pose_match`].
+//!
+//! Estimates carry no confidence, so AP ranks them by their number of
+//! observed joints (the `observed` column; every listed joint when the
+//! column is absent); ties keep frame, then id order.
 
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
@@ -12,6 +20,7 @@ use std::path::Path;
 use serde::ser::SerializeMap;
 use serde::{Serialize, Serializer};
 
+use super::pose_match::{self, MatchOptions, MatchScores, Pose, Sequence};
 use super::Field;
 use crate::error::{Error, Result};
 
@@ -97,6 +106,51 @@ pub struct PoseRow {
 ///
 /// Errors name the file, line and field.
 pub fn read_poses(path: &Path) -> Result<Vec<PoseRow>> {
+    read_file(path, NameRule::Shelf).map(|f| f.rows)
+}
+
+/// A pose file of any joint convention.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PoseFile {
+    /// The rows, in file order.
+    pub rows: Vec<PoseRow>,
+    /// Ground truth: the name of each joint index (empty where an index
+    /// never occurs); empty for estimates.
+    pub names: Vec<String>,
+}
+
+impl PoseFile {
+    /// Number of joints: the largest joint index plus one (0 without rows).
+    pub fn joint_count(&self) -> usize {
+        joint_count(&self.rows)
+    }
+}
+
+/// The largest joint index plus one (0 without rows).
+pub fn joint_count(rows: &[PoseRow]) -> usize {
+    rows.iter().map(|r| r.joint + 1).max().unwrap_or(0)
+}
+
+/// Joint indices the generic protocol accepts: 0 to this minus one.
+pub const MAX_JOINTS: usize = 1000;
+
+/// Reads a pose file in either layout of [`read_poses`] for the generic
+/// protocol: ground-truth joint names may be anything, but one joint index
+/// must keep one name through the file; indices are below [`MAX_JOINTS`].
+pub fn read_generic(path: &Path) -> Result<PoseFile> {
+    read_file(path, NameRule::Consistent)
+}
+
+/// How ground-truth joint names are checked.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum NameRule {
+    /// Exactly [`SHELF_JOINTS`].
+    Shelf,
+    /// Any names, the same one for every row of a joint index.
+    Consistent,
+}
+
+fn read_file(path: &Path, rule: NameRule) -> Result<PoseFile> {
     // Bad UTF-8 is the user's input (exit 2), not an I/O failure (exit 1).
     let text = crate::io::read_text(path)?;
     let mut lines = text
@@ -112,7 +166,65 @@ pub fn read_poses(path: &Path) -> Result<Vec<PoseRow>> {
         ));
     };
     let layout = Layout::from_header(path, header)?;
-    lines.map(|(n, line)| layout.parse(path, n, line)).collect()
+    let mut file = PoseFile {
+        rows: Vec::new(),
+        names: Vec::new(),
+    };
+    for (n, line) in lines {
+        let (row, name) = layout.parse(path, n, line)?;
+        let joint_text = row.joint.to_string();
+        let field = |name, text| Field {
+            path,
+            line: n,
+            name,
+            text,
+        };
+        if rule == NameRule::Consistent && row.joint >= MAX_JOINTS {
+            return Err(field("joint", &joint_text)
+                .error(&format!("joints are numbered 0 to {}", MAX_JOINTS - 1)));
+        }
+        if let Some(name) = name {
+            let expected = match rule {
+                NameRule::Shelf => {
+                    let Some(expected) = SHELF_JOINTS.get(row.joint) else {
+                        return Err(
+                            field("joint", &joint_text).error("Shelf joints are numbered 0 to 14")
+                        );
+                    };
+                    Some(expected.to_string())
+                }
+                NameRule::Consistent => {
+                    if file.names.len() <= row.joint {
+                        file.names.resize(row.joint + 1, String::new());
+                    }
+                    let known = &mut file.names[row.joint];
+                    if known.is_empty() {
+                        *known = name.to_string();
+                    }
+                    Some(known.clone())
+                }
+            };
+            if let Some(expected) = expected.filter(|e| e != name) {
+                let what = match rule {
+                    NameRule::Shelf => format!(
+                        "joint {} is `{expected}` in Shelf ground truth \
+                         (`track eval-pose --protocol generic` scores other conventions)",
+                        row.joint
+                    ),
+                    NameRule::Consistent => format!(
+                        "joint {} is `{expected}` on an earlier line of this file",
+                        row.joint
+                    ),
+                };
+                return Err(field("name", name).error(&what));
+            }
+        }
+        file.rows.push(row);
+    }
+    if rule == NameRule::Shelf && layout == Layout::GroundTruth {
+        file.names = SHELF_JOINTS.iter().map(|s| s.to_string()).collect();
+    }
+    Ok(file)
 }
 
 /// The column layouts [`read_poses`] accepts.
@@ -155,7 +267,13 @@ impl Layout {
         }
     }
 
-    fn parse(self, path: &Path, line: usize, text: &str) -> Result<PoseRow> {
+    /// The row, and for ground truth the joint name.
+    fn parse<'t>(
+        self,
+        path: &Path,
+        line: usize,
+        text: &'t str,
+    ) -> Result<(PoseRow, Option<&'t str>)> {
         let names = self.names();
         let fields: Vec<&str> = text.split(',').map(str::trim).collect();
         if fields.len() != names.len() {
@@ -189,25 +307,15 @@ impl Layout {
             ],
             observed: true,
         };
-        match self {
-            Layout::GroundTruth => {
-                let Some(expected) = SHELF_JOINTS.get(joint) else {
-                    return Err(at(2).error("Shelf joints are numbered 0 to 14"));
-                };
-                if fields[3] != *expected {
-                    return Err(at(3).error(&format!("joint {joint} is `{expected}`")));
-                }
-            }
-            Layout::Estimate { observed: true } => {
-                row.observed = match fields[6] {
-                    "1" => true,
-                    "0" => false,
-                    _ => return Err(at(6).error("expected 0 or 1")),
-                };
-            }
-            Layout::Estimate { observed: false } => {}
+        if self == (Layout::Estimate { observed: true }) {
+            row.observed = match fields[6] {
+                "1" => true,
+                "0" => false,
+                _ => return Err(at(6).error("expected 0 or 1")),
+            };
         }
-        Ok(row)
+        let name = (self == Layout::GroundTruth).then_some(fields[3]);
+        Ok((row, name))
     }
 }
 
@@ -246,6 +354,28 @@ impl JointSet {
     /// Always false: every convention has joints (for clippy's `len` rule).
     pub fn is_empty(self) -> bool {
         false
+    }
+
+    /// Every convention.
+    pub const ALL: [JointSet; 3] = [JointSet::Body25, JointSet::Coco17, JointSet::Shelf15];
+
+    /// The name used on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            JointSet::Shelf15 => "shelf15",
+            JointSet::Body25 => "body25",
+            JointSet::Coco17 => "coco17",
+        }
+    }
+
+    /// Joint names in order: as in [`SHELF_JOINTS`], or as the tracker's
+    /// skeletons name them (and `track simulate` writes them).
+    pub fn joint_names(self) -> Vec<String> {
+        match self {
+            JointSet::Shelf15 => SHELF_JOINTS.iter().map(|s| s.to_string()).collect(),
+            JointSet::Body25 => crate::skeleton::Skeleton::body25().joints,
+            JointSet::Coco17 => crate::skeleton::Skeleton::coco17().joints,
+        }
     }
 
     /// Source joint of each Shelf joint that exists directly; neck, head top
@@ -330,6 +460,117 @@ impl JointSet {
         }
         out
     }
+}
+
+/// Conventions with `count` joints, as a hint for error messages.
+fn conventions_with(count: usize) -> String {
+    let names: Vec<&str> = JointSet::ALL
+        .iter()
+        .filter(|j| j.len() == count)
+        .map(|j| j.name())
+        .collect();
+    if names.is_empty() {
+        String::new()
+    } else {
+        format!("; that is {}", names.join(" or "))
+    }
+}
+
+/// Checks that poses read from `path` have exactly `expected` joints (the
+/// largest joint index plus one), `what` naming where `expected` comes
+/// from. A mismatch is the user's error (exit 2): a convention that does
+/// not fit would score garbage, not fail.
+pub fn check_joint_count(path: &Path, rows: &[PoseRow], expected: usize, what: &str) -> Result<()> {
+    let count = joint_count(rows);
+    if rows.is_empty() || count == expected {
+        return Ok(());
+    }
+    Err(Error::input(
+        path,
+        None,
+        format!(
+            "the poses have {count} joints (indices 0 to {}{}), but {what} has {expected}",
+            count - 1,
+            conventions_with(count)
+        ),
+    ))
+}
+
+/// Reads ground truth and estimates for [`evaluate_generic`] and checks that
+/// they share one convention: with `joints`, both files have its number of
+/// joints, and ground truth whose names are those of another convention is
+/// refused; without, the estimates have as many joints as the ground truth.
+/// Returns both files and the joint count.
+pub fn read_generic_pair(
+    gt_path: &Path,
+    est_path: &Path,
+    joints: Option<JointSet>,
+) -> Result<(PoseFile, PoseFile, usize)> {
+    let gt = read_generic(gt_path)?;
+    let est = read_generic(est_path)?;
+    let count = match joints {
+        Some(j) => {
+            let what = format!("--joints {}", j.name());
+            check_joint_count(gt_path, &gt.rows, j.len(), &what)?;
+            if let Some(other) = JointSet::ALL
+                .into_iter()
+                .find(|o| *o != j && o.joint_names() == gt.names)
+            {
+                return Err(Error::input(
+                    gt_path,
+                    None,
+                    format!(
+                        "the ground truth's joints are named as in {}, not {what}",
+                        other.name()
+                    ),
+                ));
+            }
+            j.len()
+        }
+        None => gt.joint_count(),
+    };
+    let what = match joints {
+        Some(j) => format!("--joints {}", j.name()),
+        None => format!("the ground truth ({})", gt_path.display()),
+    };
+    check_joint_count(est_path, &est.rows, count, &what)?;
+    Ok((gt, est, count))
+}
+
+/// The generic protocol: every true pose of every frame against the
+/// estimates, joint index to joint index over `joints` joints (see
+/// [`super::pose_match`] for the scores).
+pub fn evaluate_generic(
+    gt: &[PoseRow],
+    est: &[PoseRow],
+    joints: usize,
+    opts: &MatchOptions,
+) -> MatchScores {
+    let truth = sequence(gt, joints, |pose| pose.to_vec());
+    let estimates = sequence(est, joints, |pose| pose.to_vec());
+    pose_match::evaluate(&truth, &estimates, opts)
+}
+
+/// Poses of `rows` by frame, each grouped over `len` source joints, mapped
+/// by `map`, scored by its number of observed joints; poses without any
+/// joint after mapping are left out.
+fn sequence(
+    rows: &[PoseRow],
+    len: usize,
+    map: impl Fn(&[Option<Point>]) -> Vec<Option<Point>>,
+) -> Sequence {
+    let mut out = Sequence::new();
+    for ((frame, id), (pose, observed)) in group(rows, len) {
+        let joints = map(&pose);
+        if joints.iter().any(Option::is_some) {
+            out.entry(frame).or_default().push(Pose {
+                id,
+                joints,
+                score: observed as f64,
+            });
+        }
+    }
+    out
 }
 
 /// The keypoints [`synthesize_head`] uses; `[left, right]` pairs.
@@ -453,6 +694,9 @@ pub struct PoseScores {
     pub mpjpe_mm: f64,
     /// Distinct frames with at least one evaluated actor.
     pub frames: usize,
+    /// Matching, AP@K, false positives and identity scores
+    /// ([`super::pose_match`]).
+    pub matching: MatchScores,
 }
 
 /// Serialises `(key, value)` pairs as a JSON object, keeping their order.
@@ -467,6 +711,12 @@ fn ordered_map<S: Serializer>(
     map.end()
 }
 
+/// Scores `est` (in convention `joints`) against Shelf ground truth `gt`,
+/// with the default [`MatchOptions`] for the matching scores.
+pub fn evaluate_shelf(gt: &[PoseRow], est: &[PoseRow], joints: JointSet) -> PoseScores {
+    evaluate_shelf_with(gt, est, joints, &MatchOptions::default())
+}
+
 /// Scores `est` (in convention `joints`) against Shelf ground truth `gt`.
 ///
 /// For every frame in which an evaluated actor ([`EVALUATED_ACTORS`])
@@ -477,14 +727,24 @@ fn ordered_map<S: Serializer>(
 /// estimate every limb is wrong. MPJPE averages the same 14 joints over the
 /// actor-frames whose closest estimate is within 500 mm. Estimated joint
 /// indices outside the convention are ignored.
-pub fn evaluate_shelf(gt: &[PoseRow], est: &[PoseRow], joints: JointSet) -> PoseScores {
-    let truth: BTreeMap<(i64, u64), [Point; 15]> = group(gt, 15)
-        .into_iter()
+///
+/// The matching scores ([`PoseScores::matching`]) compare the same 14
+/// joints of every ground-truth actor (actor 3 included: finding it is not
+/// a false positive) with the estimates mapped to Shelf.
+pub fn evaluate_shelf_with(
+    gt: &[PoseRow],
+    est: &[PoseRow],
+    joints: JointSet,
+    opts: &MatchOptions,
+) -> PoseScores {
+    let grouped = group(gt, 15);
+    let truth: BTreeMap<(i64, u64), [Point; 15]> = grouped
+        .iter()
         .filter(|((_, actor), _)| EVALUATED_ACTORS.contains(actor))
-        .filter_map(|(key, pose)| complete(&pose).map(|p| (key, p)))
+        .filter_map(|(key, (pose, _))| complete(pose).map(|p| (*key, p)))
         .collect();
     let mut estimates: HashMap<i64, Vec<[Option<Point>; 15]>> = HashMap::new();
-    for ((frame, _), pose) in group(est, joints.len()) {
+    for ((frame, _), (pose, _)) in group(est, joints.len()) {
         estimates
             .entry(frame)
             .or_default()
@@ -499,18 +759,42 @@ pub fn evaluate_shelf(gt: &[PoseRow], est: &[PoseRow], joints: JointSet) -> Pose
         .keys()
         .map(|(f, _)| *f)
         .collect::<std::collections::BTreeSet<_>>();
-    tally.scores(frames.len())
+    let shelf14 = |pose: &[Option<Point>]| pose[..MATCH_JOINTS].to_vec();
+    let matching = pose_match::evaluate(
+        &sequence(gt, 15, shelf14),
+        &sequence(est, joints.len(), |pose| {
+            joints.to_shelf(pose)[..MATCH_JOINTS].to_vec()
+        }),
+        opts,
+    );
+    tally.scores(frames.len(), matching)
 }
 
-/// Groups rows into poses of `len` joints (missing joints `None`).
-fn group(rows: &[PoseRow], len: usize) -> BTreeMap<(i64, u64), Vec<Option<Point>>> {
-    let mut poses: BTreeMap<(i64, u64), Vec<Option<Point>>> = BTreeMap::new();
+/// A pose of `len` joints (missing joints `None`) and its number of
+/// observed joints.
+type Grouped = (Vec<Option<Point>>, usize);
+
+/// Groups rows into poses of `len` joints; joints at `len` or beyond are
+/// ignored, and a joint listed twice keeps its last row.
+fn group(rows: &[PoseRow], len: usize) -> BTreeMap<(i64, u64), Grouped> {
+    // Per joint: position and whether it was observed.
+    type Joints = Vec<Option<(Point, bool)>>;
+    let mut poses: BTreeMap<(i64, u64), Joints> = BTreeMap::new();
     for r in rows.iter().filter(|r| r.joint < len) {
         poses
             .entry((r.frame, r.id))
-            .or_insert_with(|| vec![None; len])[r.joint] = Some(r.position);
+            .or_insert_with(|| vec![None; len])[r.joint] = Some((r.position, r.observed));
     }
     poses
+        .into_iter()
+        .map(|(key, joints)| {
+            let observed = joints.iter().flatten().filter(|(_, o)| *o).count();
+            (
+                key,
+                (joints.iter().map(|j| j.map(|(p, _)| p)).collect(), observed),
+            )
+        })
+        .collect()
 }
 
 /// All 15 joints, if none is missing.
@@ -574,7 +858,7 @@ impl Tally {
         }
     }
 
-    fn scores(&self, frames: usize) -> PoseScores {
+    fn scores(&self, frames: usize, matching: MatchScores) -> PoseScores {
         let per_actor: BTreeMap<String, f64> = EVALUATED_ACTORS
             .iter()
             .map(|a| {
@@ -619,39 +903,49 @@ impl Tally {
                 .collect(),
             mpjpe_mm: mpjpe_mm(all),
             frames,
+            matching,
         }
     }
 }
 
-/// Aligned table: PCP and MPJPE per actor and on average, then PCP per limb.
+/// Aligned tables: PCP and MPJPE per actor and on average, PCP per limb,
+/// then the matching scores; `-` where a score is undefined.
 pub fn format_table(scores: &PoseScores) -> String {
     let mut header = vec!["".to_string()];
     let mut pcp = vec!["PCP %".to_string()];
     let mut mpjpe = vec!["MPJPE mm".to_string()];
     for (actor, v) in &scores.pcp_per_actor {
         header.push(format!("actor {actor}"));
-        pcp.push(format!("{v:.2}"));
+        pcp.push(defined(*v, 2));
         mpjpe.push(
             scores
                 .mpjpe_mm_per_actor
                 .get(actor)
-                .map_or(String::new(), |m| format!("{m:.1}")),
+                .map_or(String::new(), |m| defined(*m, 1)),
         );
     }
     header.push("average".to_string());
-    pcp.push(format!("{:.2}", scores.pcp_average));
-    mpjpe.push(format!("{:.1}", scores.mpjpe_mm));
+    pcp.push(defined(scores.pcp_average, 2));
+    mpjpe.push(defined(scores.mpjpe_mm, 1));
     let mut out = super::aligned_table(&header, &[pcp, mpjpe]);
     let limb_header = vec!["limb".to_string(), "PCP %".to_string()];
     let limbs: Vec<Vec<String>> = scores
         .pcp_per_limb
         .iter()
-        .map(|(name, v)| vec![name.clone(), format!("{v:.2}")])
+        .map(|(name, v)| vec![name.clone(), defined(*v, 2)])
         .collect();
     out.push('\n');
     out.push_str(&super::aligned_table(&limb_header, &limbs));
     out.push_str(&format!("frames: {}\n", scores.frames));
+    out.push('\n');
+    out.push_str("matching (14 Shelf joints, every actor):\n");
+    out.push_str(&pose_match::format_table(&scores.matching));
     out
+}
+
+/// `v` with `decimals`, `-` when undefined (NaN).
+fn defined(v: f64, decimals: usize) -> String {
+    pose_match::fixed(v.is_finite().then_some(v), decimals)
 }
 
 #[cfg(test)]
@@ -790,7 +1084,11 @@ mod tests {
         for block in t.split("\n\n") {
             let lens: Vec<usize> = block
                 .lines()
-                .filter(|l| !l.starts_with("frames:"))
+                .filter(|l| {
+                    !["frames:", "matching", "mean"]
+                        .iter()
+                        .any(|s| l.starts_with(s))
+                })
                 .map(str::len)
                 .collect();
             assert!(lens.windows(2).all(|w| w[0] == w[1]), "{t}");
@@ -812,6 +1110,70 @@ mod tests {
         assert_eq!(limb("Left Upper Arm"), 100.0);
         assert_eq!(limb("Left Lower Arm"), 0.0);
         assert_eq!(s.pcp_per_actor["0"], 90.0);
+    }
+
+    #[test]
+    fn generic_protocol_scores_any_convention() {
+        // Four joints of unknown meaning; the estimate is 10 mm off.
+        let pose: Vec<Point> = (0..4).map(|j| [0.0, 0.0, 0.4 * j as f64]).collect();
+        let moved: Vec<Point> = pose.iter().map(|p| [p[0] + 0.01, p[1], p[2]]).collect();
+        let mut est = rows(1, 3, &moved);
+        est[0].observed = false;
+        let s = evaluate_generic(&rows(1, 0, &pose), &est, 4, &MatchOptions::default());
+        assert_eq!((s.matched, s.fp, s.fn_), (1, 0, 0));
+        assert!((s.mpjpe_mm.unwrap() - 10.0).abs() < 1e-9);
+        assert_eq!(s.ap[0], Some(100.0));
+        // Joints beyond the count are ignored, poses without any are dropped.
+        est.iter_mut().for_each(|r| r.joint += 4);
+        let s = evaluate_generic(&rows(1, 0, &pose), &est, 4, &MatchOptions::default());
+        assert_eq!((s.est_poses, s.fn_), (0, 1));
+    }
+
+    #[test]
+    fn generic_reader_keeps_one_name_per_joint_and_counts_must_fit() {
+        let dir = std::env::temp_dir();
+        let write = |name: &str, text: &str| {
+            let p = dir.join(format!("track-pose-g-{}-{name}", std::process::id()));
+            std::fs::write(&p, text).unwrap();
+            p
+        };
+        let gt = write(
+            "gt.csv",
+            "frame,actor,joint,name,x,y,z\n1,0,0,Nose,0,0,1\n1,0,1,Neck,0,0,2\n",
+        );
+        let f = read_generic(&gt).unwrap();
+        assert_eq!(f.names, ["Nose", "Neck"]);
+        assert_eq!(f.joint_count(), 2);
+        let err = read_poses(&gt).unwrap_err().to_string();
+        assert!(
+            err.contains(":2:") && err.contains("--protocol generic"),
+            "{err}"
+        );
+        let bad = write(
+            "bad.csv",
+            "frame,actor,joint,name,x,y,z\n1,0,0,Nose,0,0,1\n2,0,0,Neck,0,0,1\n",
+        );
+        let err = read_generic(&bad).unwrap_err().to_string();
+        assert!(err.contains(":3:") && err.contains("`Nose`"), "{err}");
+        let huge = write("huge.csv", "frame,id,joint,x,y,z\n1,0,5000,0,0,1\n");
+        assert!(read_generic(&huge)
+            .unwrap_err()
+            .to_string()
+            .contains("joint"));
+        let est = write("est.csv", "frame,id,joint,x,y,z\n1,0,2,0,0,1\n");
+        let err = read_generic_pair(&gt, &est, None).unwrap_err().to_string();
+        assert!(err.contains("3 joints") && err.contains("has 2"), "{err}");
+        let err = read_generic_pair(&gt, &gt, Some(JointSet::Coco17))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("coco17 has 17"), "{err}");
+        let e = read_poses(&est).unwrap();
+        assert!(check_joint_count(&est, &e, 3, "x").is_ok());
+        let err = check_joint_count(&est, &e, 15, "--joints shelf15").unwrap_err();
+        assert_eq!(err.exit_code(), 2);
+        for p in [gt, bad, huge, est] {
+            std::fs::remove_file(p).ok();
+        }
     }
 
     #[test]
