@@ -124,3 +124,72 @@ fn pose_fixture_scores_reproduce() {
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+/// `tests/data/eval/pose_ap_expected.json`: AP@25-150, recall, precision,
+/// FP per frame, MPJPE, PCK and identity scores of the generic protocol, as
+/// computed by the independent scorer `tests/scripts/pose_ap_expected.py`
+/// (numpy, scipy). Cases whose files are under `../shared` are skipped when
+/// it is missing.
+#[test]
+fn generic_pose_scores_reproduce_the_python_scorer() {
+    const COUNTS: [&str; 7] = [
+        "frames",
+        "gt_poses",
+        "est_poses",
+        "matched",
+        "fp",
+        "fn",
+        "id_switches",
+    ];
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let path = root.join("tests/data/eval/pose_ap_expected.json");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let all: Value = serde_json::from_str(&text).unwrap();
+    let cases = all["cases"].as_object().expect("`cases` is an object");
+    assert!(cases.len() >= 2);
+    let mut failures = Vec::new();
+    let mut scored = 0;
+    for (name, case) in cases {
+        let gt_path = root.join(case["gt"].as_str().unwrap());
+        let est_path = root.join(case["est"].as_str().unwrap());
+        if !gt_path.exists() || !est_path.exists() {
+            eprintln!(
+                "skipped: {name}: {} or {} missing",
+                gt_path.display(),
+                est_path.display()
+            );
+            continue;
+        }
+        let (gt, est, joints) = pose::read_generic_pair(&gt_path, &est_path, None).unwrap();
+        let got = pose::evaluate_generic(
+            &gt.rows,
+            &est.rows,
+            joints,
+            &track::eval::pose_match::MatchOptions::default(),
+        );
+        eprintln!("{name}\n{}", track::eval::pose_match::format_table(&got));
+        let got = serde_json::to_value(&got).unwrap();
+        let want = &case["scores"];
+        for (key, w) in want.as_object().unwrap() {
+            let values: Vec<(String, &Value, &Value)> = match w {
+                Value::Object(m) => m
+                    .iter()
+                    .map(|(k, v)| (format!("{key} {k}"), &got[key][k], v))
+                    .collect(),
+                _ => vec![(key.clone(), &got[key], w)],
+            };
+            let count = COUNTS.contains(&key.as_str());
+            for (what, g, w) in values {
+                let tag = format!("{name} {what}");
+                match (g.as_f64(), w.as_f64()) {
+                    (Some(g), Some(w)) if !count => close(&mut failures, tag, g, w, 0.01),
+                    _ if g == w => {}
+                    _ => failures.push(format!("{tag}: got {g}, expected {w}")),
+                }
+            }
+        }
+        scored += 1;
+    }
+    assert!(scored >= 1, "no case scored");
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
