@@ -638,3 +638,190 @@ fn stream_reports_bad_input_after_the_good_frames() {
     // Frames 1-8 were complete before the bad line; frame 9 is still open.
     assert_eq!(String::from_utf8_lossy(&out.stdout).lines().count(), 8);
 }
+
+// ---- eval-pose: the generic protocol and conventions that do not fit ----
+
+/// Shelf-15 ground truth of one actor in `frames` frames, and the same
+/// poses as estimates shifted by `dx` metres.
+fn shelf_pair(dir: &Path, frames: i64, dx: f64) -> (PathBuf, PathBuf) {
+    let names = [
+        "right_ankle",
+        "right_knee",
+        "right_hip",
+        "left_hip",
+        "left_knee",
+        "left_ankle",
+        "right_wrist",
+        "right_elbow",
+        "right_shoulder",
+        "left_shoulder",
+        "left_elbow",
+        "left_wrist",
+        "neck",
+        "head_top",
+        "pelvis",
+    ];
+    let mut gt = String::from("frame,actor,joint,name,x,y,z\n");
+    let mut est = String::from("frame,id,joint,x,y,z\n");
+    for f in 1..=frames {
+        for (j, name) in names.iter().enumerate() {
+            let z = 0.1 * j as f64;
+            gt.push_str(&format!("{f},0,{j},{name},0,0,{z}\n"));
+            est.push_str(&format!("{f},4,{j},{dx},0,{z}\n"));
+        }
+    }
+    (write(dir, "gt.csv", &gt), write(dir, "est.csv", &est))
+}
+
+/// No NaN, infinity or negative zero anywhere in a JSON text.
+fn assert_clean_json(text: &str) {
+    for bad in ["NaN", "inf", "-0.0,", "-0.0}", "-0,"] {
+        assert!(!text.contains(bad), "`{bad}` in {text}");
+    }
+}
+
+#[test]
+fn eval_pose_generic_scores_a_simulated_body25_run() {
+    let dir = dataset("pose-generic", Some(Skeleton::body25()));
+    let out = track(&["--config", dir.join("config.toml").to_str().unwrap(), "-q"]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let gt = dir.join("gt_pose3d.csv");
+    let poses = dir.join("poses.csv");
+    let args = |extra: &[&str]| {
+        let mut a = vec![
+            "eval-pose",
+            "--gt",
+            gt.to_str().unwrap(),
+            "--poses",
+            poses.to_str().unwrap(),
+        ];
+        a.extend_from_slice(extra);
+        track(&a)
+    };
+    let out = args(&["--protocol", "generic", "--json"]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert_clean_json(&text);
+    let s: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(s["protocol"], "generic");
+    assert_eq!(s["frames"], 60);
+    assert_eq!(s["gt_poses"], 180);
+    assert!(s["ap"]["150"].as_f64().unwrap() > 90.0, "{s}");
+    assert!(s["ap"]["25"].as_f64().unwrap() <= s["ap"]["150"].as_f64().unwrap());
+    assert!(s["fp_per_frame"].as_f64().unwrap() < 0.5, "{s}");
+    assert!(s["mpjpe_mm"].as_f64().unwrap() < 100.0, "{s}");
+    assert!(s["idf1"].as_f64().unwrap() > 90.0, "{s}");
+    // The same with the convention named, and as a table.
+    let out = args(&[
+        "--protocol",
+        "generic",
+        "--joints",
+        "body25",
+        "--pck-mm",
+        "100",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let table = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        table.contains("PCK@100 mm") && table.contains("FP per frame"),
+        "{table}"
+    );
+    // Conventions that do not fit are refused, not scored.
+    for (extra, needles) in [
+        (
+            &["--protocol", "generic", "--joints", "coco17"][..],
+            &["gt_pose3d.csv", "25 joints", "coco17"][..],
+        ),
+        (
+            &["--protocol", "generic", "--joints", "shelf15"],
+            &["25 joints", "shelf15"],
+        ),
+        (
+            &["--protocol", "shelf"],
+            &["gt_pose3d.csv", "--protocol generic"],
+        ),
+        (&["--protocol", "voxel"], &["--protocol", "generic"]),
+        (&["--protocol", "generic", "--pck-mm=0"], &["--pck-mm"]),
+    ] {
+        let out = args(extra);
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{extra:?}: {err}");
+        assert!(out.stdout.is_empty() && !err.contains("panicked"), "{err}");
+        for n in needles {
+            assert!(err.contains(n), "{extra:?}: `{n}` not in {err}");
+        }
+    }
+}
+
+#[test]
+fn eval_pose_refuses_estimates_in_another_convention() {
+    let sim = dataset("pose-conv", Some(Skeleton::body25()));
+    let out = track(&["--config", sim.join("config.toml").to_str().unwrap(), "-q"]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let dir = temp_dir("pose-conv-shelf");
+    let (gt, est) = shelf_pair(&dir, 3, 0.0);
+    let body25 = sim.join("poses.csv");
+    for (poses, joints, needles) in [
+        (
+            &body25,
+            "shelf15",
+            &["poses.csv", "25 joints", "body25", "shelf15"][..],
+        ),
+        (&body25, "coco17", &["25 joints", "coco17 has 17"]),
+        (&est, "body25", &["est.csv", "15 joints", "shelf15"]),
+    ] {
+        let out = track(&[
+            "eval-pose",
+            "--gt",
+            gt.to_str().unwrap(),
+            "--poses",
+            poses.to_str().unwrap(),
+            "--joints",
+            joints,
+            "--json",
+        ]);
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{joints}: {err}");
+        assert!(out.stdout.is_empty(), "{joints}");
+        for n in needles {
+            assert!(err.contains(n), "{joints}: `{n}` not in {err}");
+        }
+    }
+}
+
+#[test]
+fn eval_pose_json_has_null_not_nan_when_nothing_matches() {
+    let dir = temp_dir("pose-null");
+    // Every estimate 20 m away: no limb is correct, nothing matches.
+    let (gt, est) = shelf_pair(&dir, 2, 20.0);
+    for protocol in ["shelf", "generic"] {
+        let out = track(&[
+            "eval-pose",
+            "--gt",
+            gt.to_str().unwrap(),
+            "--poses",
+            est.to_str().unwrap(),
+            "--joints",
+            "shelf15",
+            "--protocol",
+            protocol,
+            "--json",
+        ]);
+        assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+        let text = String::from_utf8(out.stdout).unwrap();
+        assert_clean_json(&text);
+        let s: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let m = if protocol == "shelf" {
+            &s["matching"]
+        } else {
+            &s
+        };
+        assert!(m["mpjpe_mm"].is_null(), "{text}");
+        assert_eq!(m["fp"], 2, "{text}");
+        assert_eq!(m["ap"]["150"], 0.0, "{text}");
+        if protocol == "shelf" {
+            assert!(s["mpjpe_mm"].is_null(), "{text}");
+            assert_eq!(s["pcp_per_actor"]["0"].as_f64(), Some(0.0), "{text}");
+        }
+    }
+}
