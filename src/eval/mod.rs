@@ -1,13 +1,15 @@
 //! Evaluation against ground truth: this module owns the scoring of tracker
 //! output, independent of how the output was produced.
 //!
-//! - [`mot`]: 3D multi-object tracking scores (CLEAR MOT, IDF1, OSPA(2)) on
-//!   box tracks, matching py-motmetrics 1.4.0.
+//! - [`mot`]: 3D multi-object tracking scores (CLEAR MOT, IDF1, MT / PT / ML,
+//!   fragmentations, OSPA(2)) on box tracks, matching py-motmetrics 1.4.0.
+//! - [`hota`]: HOTA, DetA, AssA, LocA on the same tracks, matching TrackEval.
 //! - [`pose`]: 3D pose scores on Shelf (PCP, MPJPE).
 //!
 //! Both read their inputs with file:line error messages and print aligned
 //! tables; the helpers they share live here.
 
+pub mod hota;
 pub mod mot;
 pub mod pose;
 
@@ -84,6 +86,21 @@ impl Field<'_> {
     }
 }
 
+/// Serialises a score as a JSON number, or `null` when it is undefined (NaN,
+/// infinite); zero is written without a sign (`-0.0` would read as negative).
+pub(crate) fn json_number<S: serde::Serializer>(
+    v: &f64,
+    s: S,
+) -> std::result::Result<S::Ok, S::Error> {
+    if !v.is_finite() {
+        s.serialize_none()
+    } else if *v == 0.0 {
+        s.serialize_f64(0.0)
+    } else {
+        s.serialize_f64(*v)
+    }
+}
+
 /// `100 * num / den`, NaN when the ratio is undefined (`den == 0`).
 pub(crate) fn percent(num: f64, den: f64) -> f64 {
     if den == 0.0 {
@@ -103,6 +120,17 @@ mod tests {
         let rows = vec![vec!["12345".to_string(), "1".to_string()]];
         let t = aligned_table(&header, &rows);
         assert_eq!(t, "    A  Long\n12345     1\n");
+    }
+
+    #[test]
+    fn json_numbers_are_never_nan_nor_negative_zero() {
+        #[derive(serde::Serialize)]
+        struct S(#[serde(serialize_with = "json_number")] f64);
+        let text = |v: f64| serde_json::to_string(&S(v)).unwrap();
+        assert_eq!(text(f64::NAN), "null");
+        assert_eq!(text(f64::INFINITY), "null");
+        assert_eq!(text(-0.0), "0.0");
+        assert_eq!(text(-1.5), "-1.5");
     }
 
     #[test]

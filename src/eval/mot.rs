@@ -1,10 +1,22 @@
-//! CLEAR MOT, IDF1 and OSPA(2) for 3D box tracks.
+//! CLEAR MOT, IDF1, MT / PT / ML, fragmentations, HOTA and OSPA(2) for 3D
+//! box tracks.
 //!
 //! This module owns reading ground-truth and estimated tracks
 //! ([`read_boxes`]), the pairwise distances ([`Distance`]) and the scores
 //! ([`evaluate`], [`ospa2`], [`ospa2_per_frame`]). CLEAR MOT and IDF1 follow
 //! py-motmetrics 1.4.0 event by event, so that our numbers can be compared
-//! with published ones; OSPA(2) follows `shared/fixtures/README.md`.
+//! with published ones; HOTA follows TrackEval (see [`super::hota`] for the
+//! similarity it is given); OSPA(2) follows `shared/fixtures/README.md`.
+//!
+//! MT / PT / ML classify each ground-truth trajectory by the share of its
+//! frames in which CLEAR MOT matched it (a switch counts as matched):
+//! mostly tracked at 80 % or more, mostly lost below 20 %, partially tracked
+//! in between. py-motmetrics 1.4.0's `track_ratios` also counts its extra
+//! TRANSFER / ASCEND / MIGRATE events in both numerator and denominator;
+//! these do not, which is the textbook definition. A fragmentation is a
+//! matched-to-missed change of a trajectory between its first and its last
+//! matched frame (py-motmetrics `num_fragmentations`); frames in which the
+//! person is absent from the ground truth are skipped, not missed.
 
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
@@ -239,27 +251,51 @@ pub fn giou_distance(a: &BoxRow, b: &BoxRow) -> f64 {
 }
 
 /// Scores of one estimate against ground truth. Percentages are 0-100 and NaN
-/// when undefined (e.g. no ground truth at all); NaN serialises as `null`.
+/// when undefined (e.g. no ground truth at all); NaN serialises as `null` and
+/// zero never as `-0.0`.
 #[derive(Debug, Clone, Serialize)]
 pub struct MotScores {
     /// Multiple Object Tracking Accuracy, `100 * (1 - (FN + FP + IDs) / gt_rows)`.
     #[serde(rename = "MOTA")]
+    #[serde(serialize_with = "super::json_number")]
     pub mota: f64,
     /// Mean distance of the matched pairs (in the distance's unit, not percent).
     #[serde(rename = "MOTP")]
+    #[serde(serialize_with = "super::json_number")]
     pub motp: f64,
     /// Identity F1, `2 IDTP / (gt_rows + est_rows)`.
     #[serde(rename = "IDF1")]
+    #[serde(serialize_with = "super::json_number")]
     pub idf1: f64,
     /// Identity precision, `IDTP / est_rows`.
     #[serde(rename = "IDP")]
+    #[serde(serialize_with = "super::json_number")]
     pub idp: f64,
     /// Identity recall, `IDTP / gt_rows`.
     #[serde(rename = "IDR")]
+    #[serde(serialize_with = "super::json_number")]
     pub idr: f64,
+    /// Higher Order Tracking Accuracy (TrackEval), mean over its 19 alphas.
+    #[serde(rename = "HOTA")]
+    #[serde(serialize_with = "super::json_number")]
+    pub hota: f64,
+    /// HOTA's detection accuracy.
+    #[serde(rename = "DetA")]
+    #[serde(serialize_with = "super::json_number")]
+    pub det_a: f64,
+    /// HOTA's association accuracy.
+    #[serde(rename = "AssA")]
+    #[serde(serialize_with = "super::json_number")]
+    pub ass_a: f64,
+    /// HOTA's localisation accuracy (mean similarity of its true positives).
+    #[serde(rename = "LocA")]
+    #[serde(serialize_with = "super::json_number")]
+    pub loc_a: f64,
     /// Matched estimates over all estimates.
+    #[serde(serialize_with = "super::json_number")]
     pub precision: f64,
     /// Matched ground truth over all ground truth.
+    #[serde(serialize_with = "super::json_number")]
     pub recall: f64,
     /// Estimates matched to no ground truth.
     #[serde(rename = "FP")]
@@ -270,11 +306,28 @@ pub struct MotScores {
     /// Identity switches.
     #[serde(rename = "IDs")]
     pub ids: usize,
+    /// Ground-truth trajectories matched in at least 80 % of their frames.
+    #[serde(rename = "MT")]
+    pub mt: usize,
+    /// Ground-truth trajectories matched in 20 % to 80 % of their frames.
+    #[serde(rename = "PT")]
+    pub pt: usize,
+    /// Ground-truth trajectories matched in less than 20 % of their frames.
+    #[serde(rename = "ML")]
+    pub ml: usize,
+    /// Fragmentations: matched-to-missed changes within trajectories.
+    #[serde(rename = "Frag")]
+    pub frag: usize,
     /// OSPA(2) over the whole sequence, order 1, cut-off [`OSPA_CUTOFF`].
     #[serde(rename = "OSPA2")]
+    #[serde(serialize_with = "super::json_number")]
     pub ospa2: f64,
     /// Distinct frames in ground truth and estimate together.
     pub frames: usize,
+    /// Frames with ground truth.
+    pub gt_frames: usize,
+    /// Frames with ground truth and at least one estimate.
+    pub overlap_frames: usize,
     /// Ground-truth rows (person-frames).
     pub gt_rows: usize,
     /// Estimated rows (track-frames).
@@ -285,14 +338,21 @@ pub struct MotScores {
     pub est_ids: usize,
 }
 
-/// Scores `est` against `gt`: CLEAR MOT and IDF1 with pairs farther than
-/// `threshold` never matching, OSPA(2) with cut-off [`OSPA_CUTOFF`].
+/// Scores `est` against `gt`: CLEAR MOT, IDF1, MT / PT / ML and
+/// fragmentations with pairs farther than `threshold` never matching, HOTA
+/// with similarity `max(0, 1 - d / threshold)`, OSPA(2) with cut-off
+/// [`OSPA_CUTOFF`].
 pub fn evaluate(gt: &[BoxRow], est: &[BoxRow], distance: Distance, threshold: f64) -> MotScores {
     let seq = Sequence::new(gt, est);
     let clear = clear_mot(&seq, distance, threshold);
     let idtp = id_true_positives(&clear.pair_frames, gt, est);
+    let hota = super::hota::hota(&seq.gt, &seq.est, distance, threshold);
     let (n_gt, n_est) = (gt.len() as f64, est.len() as f64);
     let errors = (clear.misses + clear.false_positives + clear.switches) as f64;
+    let tracks = || clear.gt_tracks.values();
+    let mt = tracks().filter(|t| 5 * t.matched >= 4 * t.present).count();
+    let ml = tracks().filter(|t| 5 * t.matched < t.present).count();
+    let with_gt = |k: &usize| !seq.gt[*k].is_empty();
     MotScores {
         mota: 100.0 - super::percent(errors, n_gt),
         motp: if clear.matches == 0 {
@@ -303,11 +363,19 @@ pub fn evaluate(gt: &[BoxRow], est: &[BoxRow], distance: Distance, threshold: f6
         idf1: super::percent(2.0 * idtp, n_gt + n_est),
         idp: super::percent(idtp, n_est),
         idr: super::percent(idtp, n_gt),
+        hota: 100.0 * hota.hota,
+        det_a: 100.0 * hota.det_a,
+        ass_a: 100.0 * hota.ass_a,
+        loc_a: 100.0 * hota.loc_a,
         precision: super::percent(clear.matches as f64, n_est),
         recall: super::percent(clear.matches as f64, n_gt),
         fp: clear.false_positives,
         fn_: clear.misses,
         ids: clear.switches,
+        mt,
+        pt: clear.gt_tracks.len() - mt - ml,
+        ml,
+        frag: clear.fragmentations,
         ospa2: ospa2_over(
             &seq,
             0..seq.frames.len(),
@@ -316,6 +384,10 @@ pub fn evaluate(gt: &[BoxRow], est: &[BoxRow], distance: Distance, threshold: f6
             &mut Solver::new(),
         ),
         frames: seq.frames.len(),
+        gt_frames: (0..seq.frames.len()).filter(with_gt).count(),
+        overlap_frames: (0..seq.frames.len())
+            .filter(|k| with_gt(k) && !seq.est[*k].is_empty())
+            .count(),
         gt_rows: gt.len(),
         est_rows: est.len(),
         gt_ids: distinct_ids(gt),
@@ -375,6 +447,21 @@ struct ClearCounts {
     distance_sum: f64,
     /// For each (gt id, est id): frames in which they were within threshold.
     pair_frames: HashMap<(u64, u64), usize>,
+    /// Per gt id: frames present and matched, for MT / PT / ML and Frag.
+    gt_tracks: HashMap<u64, GtTrack>,
+    /// Matched-to-missed changes of gt trajectories (py-motmetrics' FRAG).
+    fragmentations: usize,
+}
+
+/// What MT / PT / ML and fragmentations need of one gt trajectory.
+#[derive(Debug, Default)]
+struct GtTrack {
+    /// Frames in which it exists.
+    present: usize,
+    /// Frames in which it was matched (switches included).
+    matched: usize,
+    /// Missed since its last match: a fragmentation if it is matched again.
+    in_gap: bool,
 }
 
 /// Replays py-motmetrics 1.4.0 `MOTAccumulator.update` over the frames: every
@@ -415,6 +502,24 @@ impl Accumulator {
         }
         self.counts.misses += self.gt_done.iter().filter(|done| !**done).count();
         self.counts.false_positives += self.est_done.iter().filter(|done| !**done).count();
+        self.count_track_states(gts);
+    }
+
+    /// MT / PT / ML and fragmentation bookkeeping, once the frame is matched.
+    fn count_track_states(&mut self, gts: &[&BoxRow]) {
+        for (g, &done) in gts.iter().zip(&self.gt_done) {
+            let t = self.counts.gt_tracks.entry(g.id).or_default();
+            t.present += 1;
+            if done {
+                if t.in_gap {
+                    self.counts.fragmentations += 1;
+                    t.in_gap = false;
+                }
+                t.matched += 1;
+            } else if t.matched > 0 {
+                t.in_gap = true;
+            }
+        }
     }
 
     /// IDF1 counts every within-threshold pair of every frame, matched or not
@@ -673,10 +778,12 @@ fn fixed(v: f64, decimals: usize) -> String {
     }
 }
 
-/// Aligned two-line table of `scores`, percentages with two decimals.
+/// Aligned table of `scores`, percentages with two decimals: CLEAR MOT,
+/// identity and OSPA(2) scores on the first two lines, HOTA and the
+/// trajectory counts on the next two.
 pub fn format_table(scores: &MotScores) -> String {
     let pct = |v: f64| fixed(v, 2);
-    let cells: Vec<(&str, String)> = vec![
+    let clear: Vec<(&str, String)> = vec![
         ("MOTA", pct(scores.mota)),
         ("MOTP", fixed(scores.motp, 3)),
         ("IDF1", pct(scores.idf1)),
@@ -692,9 +799,22 @@ pub fn format_table(scores: &MotScores) -> String {
         ("GT", format!("{}/{}", scores.gt_ids, scores.gt_rows)),
         ("est", format!("{}/{}", scores.est_ids, scores.est_rows)),
     ];
-    let header: Vec<String> = cells.iter().map(|(h, _)| h.to_string()).collect();
-    let values: Vec<String> = cells.into_iter().map(|(_, v)| v).collect();
-    super::aligned_table(&header, &[values])
+    let hota: Vec<(&str, String)> = vec![
+        ("HOTA", pct(scores.hota)),
+        ("DetA", pct(scores.det_a)),
+        ("AssA", pct(scores.ass_a)),
+        ("LocA", pct(scores.loc_a)),
+        ("MT", scores.mt.to_string()),
+        ("PT", scores.pt.to_string()),
+        ("ML", scores.ml.to_string()),
+        ("Frag", scores.frag.to_string()),
+    ];
+    let table = |cells: Vec<(&str, String)>| {
+        let header: Vec<String> = cells.iter().map(|(h, _)| h.to_string()).collect();
+        let values: Vec<String> = cells.into_iter().map(|(_, v)| v).collect();
+        super::aligned_table(&header, &[values])
+    };
+    table(clear) + &table(hota)
 }
 
 #[cfg(test)]
@@ -817,6 +937,31 @@ mod tests {
         assert_eq!(over_time, vec![(1, 0.0), (2, 1.0)]);
     }
 
+    #[test]
+    fn trajectories_are_classified_and_fragments_counted() {
+        // gt 1: matched 4 of 5 frames (80 %: MT), one gap inside -> 1 frag;
+        // gt 2: matched 1 of 5 (20 %: PT), trailing misses are no fragment;
+        // gt 3: matched 0 of 5 (ML).
+        let gt: Vec<BoxRow> = (1..=5)
+            .flat_map(|f| {
+                [
+                    row(f, 1, 0.0, 0.0),
+                    row(f, 2, 5.0, 0.0),
+                    row(f, 3, 9.0, 0.0),
+                ]
+            })
+            .collect();
+        let mut est: Vec<BoxRow> = [1, 2, 4, 5].iter().map(|&f| row(f, 10, 0.0, 0.0)).collect();
+        est.push(row(1, 20, 5.0, 0.0));
+        let s = evaluate(&gt, &est, Distance::Ground, 1.0);
+        assert_eq!((s.mt, s.pt, s.ml, s.frag), (1, 1, 1, 1));
+        // Absence from the ground truth is not a miss: no fragment.
+        let gt = vec![row(1, 1, 0.0, 0.0), row(3, 1, 0.0, 0.0)];
+        let est = vec![row(1, 10, 0.0, 0.0), row(3, 10, 0.0, 0.0)];
+        let s = evaluate(&gt, &est, Distance::Ground, 1.0);
+        assert_eq!((s.mt, s.frag, s.gt_frames, s.overlap_frames), (1, 0, 2, 2));
+    }
+
     fn write_temp(name: &str, text: &str) -> std::path::PathBuf {
         let path = std::env::temp_dir().join(format!("track-mot-{}-{name}", std::process::id()));
         std::fs::write(&path, text).unwrap();
@@ -880,7 +1025,10 @@ mod tests {
     fn table_has_every_headline_number() {
         let gt = vec![row(1, 1, 0.0, 0.0)];
         let t = format_table(&evaluate(&gt, &gt, Distance::Giou, 0.5));
-        for key in ["MOTA", "IDF1", "FP", "FN", "IDs", "OSPA2", "100.00"] {
+        for key in [
+            "MOTA", "IDF1", "FP", "FN", "IDs", "OSPA2", "HOTA", "DetA", "AssA", "LocA", "MT", "PT",
+            "ML", "Frag", "100.00",
+        ] {
             assert!(t.contains(key), "{t}");
         }
     }
@@ -892,17 +1040,20 @@ mod tests {
         let t = format_table(&evaluate(&gt, &est, Distance::Giou, 0.5));
         assert!(t.ends_with('\n'), "{t:?}");
         let lines: Vec<&str> = t.lines().collect();
-        assert_eq!(lines.len(), 2, "{t}");
+        assert_eq!(lines.len(), 4, "{t}");
         // Right-aligned columns: equal line lengths, and every header ends
-        // where its value ends.
-        assert_eq!(lines[0].len(), lines[1].len(), "{t}");
+        // where its value ends, in both header-value pairs.
         let ends = |l: &str| -> Vec<usize> {
             let b = l.as_bytes();
             (0..b.len())
                 .filter(|&i| b[i] != b' ' && (i + 1 == b.len() || b[i + 1] == b' '))
                 .collect()
         };
-        assert_eq!(ends(lines[0]), ends(lines[1]), "{t}");
+        for pair in lines.chunks(2) {
+            assert_eq!(pair[0].len(), pair[1].len(), "{t}");
+            assert_eq!(ends(pair[0]), ends(pair[1]), "{t}");
+        }
+        assert!(lines[2].starts_with("HOTA") || lines[2].trim_start().starts_with("HOTA"));
         assert!(!t.contains("-0.00"), "{t}");
     }
 }
