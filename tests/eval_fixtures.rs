@@ -124,3 +124,71 @@ fn pose_fixture_scores_reproduce() {
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+/// `tests/data/eval/<rel>` relative to the crate root.
+fn eval_data(rel: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/eval")
+        .join(rel)
+}
+
+/// Checks HOTA, DetA, AssA, LocA (to 0.01 percent) and MT, PT, ML, Frag
+/// (exactly) of every estimate in `group` of `tests/data/eval/hota_expected.json`
+/// (TrackEval 1.3.0 and py-motmetrics 1.4.0, see `tests/scripts/hota_expected.py`)
+/// against `gt`, reading estimate `file` from `folder(file)`.
+fn hota_group_reproduces(group: &str, gt: &std::path::Path, folder: impl Fn(&str) -> PathBuf) {
+    let path = eval_data("hota_expected.json");
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let all: Value = serde_json::from_str(&text).unwrap();
+    let gt = mot::read_boxes(gt).unwrap();
+    let files = all[group].as_object().expect("group is an object");
+    assert!(!files.is_empty());
+    let mut failures = Vec::new();
+    for (file, protocols) in files {
+        let est = mot::read_boxes(&folder(file)).unwrap();
+        for (name, want) in protocols.as_object().unwrap() {
+            let distance: Distance = name.parse().unwrap();
+            let threshold = number(&all["thresholds"], name);
+            let got = mot::evaluate(&gt, &est, distance, threshold);
+            let got_json = serde_json::to_value(&got).unwrap();
+            let tag = |key: &str| format!("{group} {file} {name} {key}");
+            for key in ["HOTA", "DetA", "AssA", "LocA"] {
+                close(
+                    &mut failures,
+                    tag(key),
+                    number(&got_json, key),
+                    number(want, key),
+                    0.01,
+                );
+            }
+            for key in ["MT", "PT", "ML", "Frag", "IDs", "FP", "FN"] {
+                if got_json[key] != want[key] {
+                    failures.push(format!(
+                        "{}: got {}, expected {}",
+                        tag(key),
+                        got_json[key],
+                        want[key]
+                    ));
+                }
+            }
+            eprintln!("{file} {name}\n{}", mot::format_table(&got));
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+#[test]
+fn hota_fixture_scores_reproduce() {
+    if !fixture("mot").is_dir() {
+        println!("skipped: ../shared/fixtures/mot is missing");
+        return;
+    }
+    hota_group_reproduces("fixtures", &fixture("mot/gt.txt"), |f| {
+        fixture(&format!("mot/{f}"))
+    });
+}
+
+#[test]
+fn hota_synthetic_scores_reproduce() {
+    hota_group_reproduces("synthetic", &eval_data("synth_gt.txt"), eval_data);
+}
