@@ -28,7 +28,8 @@ pub struct Cli {
 pub enum Command {
     /// Track a whole sequence described by a config file and write the outputs.
     Run(RunArgs),
-    /// Score 3D tracks against ground truth: CLEAR MOT, IDF1, OSPA(2).
+    /// Score 3D tracks against ground truth: CLEAR MOT, IDF1, HOTA, MT/PT/ML,
+    /// fragmentations, OSPA(2).
     Eval(EvalArgs),
     /// Score 3D poses against ground truth: PCP per actor and limb, MPJPE.
     EvalPose(EvalPoseArgs),
@@ -93,8 +94,9 @@ pub struct EvalArgs {
     /// Pairwise distance.
     #[arg(long, value_enum, default_value = "giou")]
     pub distance: DistanceArg,
-    /// Pairs farther than this never match (default: 0.5 for giou, 1.0 for ground).
-    #[arg(long)]
+    /// Pairs farther than this never match (default: 0.5 for giou, 1.0 for
+    /// ground); HOTA's similarity is max(0, 1 - distance / threshold).
+    #[arg(long, allow_negative_numbers = true)]
     pub threshold: Option<f64>,
     /// Print one JSON object instead of the table.
     #[arg(long)]

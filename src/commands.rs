@@ -208,17 +208,35 @@ pub fn stream(args: &StreamArgs) -> Result<()> {
     Ok(())
 }
 
-/// `track eval`.
+/// `track eval`: checks the arguments before reading anything, refuses an
+/// empty ground truth, and warns (stderr) when the frames hardly overlap.
 pub fn eval(args: &EvalArgs) -> Result<()> {
-    let gt = mot::read_boxes(&args.gt)?;
-    let est = mot::read_boxes(&args.tracks)?;
-    let (distance, default) = match args.distance {
-        DistanceArg::Giou => (mot::Distance::Giou, 0.5),
-        DistanceArg::Ground => (mot::Distance::Ground, 1.0),
+    let distance = match args.distance {
+        DistanceArg::Giou => mot::Distance::Giou,
+        DistanceArg::Ground => mot::Distance::Ground,
     };
-    let scores = mot::evaluate(&gt, &est, distance, args.threshold.unwrap_or(default));
+    let threshold = args.threshold.unwrap_or(distance.default_threshold());
+    mot::check_threshold(threshold)
+        .map_err(|m| Error::config("<command line>", "--threshold", m))?;
+    let gt = mot::read_boxes(&args.gt)?;
+    if gt.is_empty() {
+        return Err(Error::input(
+            &args.gt,
+            None,
+            "the ground truth has no rows: there is nothing to score against",
+        ));
+    }
+    let est = mot::read_boxes(&args.tracks)?;
+    if let Some(warning) = mot::overlap_warning(&gt, &est) {
+        eprintln!("{warning}");
+    }
+    let scores = mot::evaluate(&gt, &est, distance, threshold);
     if args.json {
-        print_out(&json(&scores)?)
+        print_out(&json(&mot::MotReport {
+            distance,
+            threshold,
+            scores: &scores,
+        })?)
     } else {
         print_out(&mot::format_table(&scores))
     }

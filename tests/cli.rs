@@ -638,3 +638,165 @@ fn stream_reports_bad_input_after_the_good_frames() {
     // Frames 1-8 were complete before the bad line; frame 9 is still open.
     assert_eq!(String::from_utf8_lossy(&out.stdout).lines().count(), 8);
 }
+
+/// One MOT world row: a 0.6 x 0.6 x 1.6 m box at floor position (x, y).
+fn mot_row(frame: i64, id: u64, x: f64, y: f64) -> String {
+    format!("{frame} {id} -1 -1 -1 -1 -1 {x} {y} 0.8 0.3 0.3 0.8\n")
+}
+
+/// `track eval --gt gt --tracks est` plus `extra` arguments.
+fn eval_files(gt: &Path, est: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "eval",
+        "--gt",
+        gt.to_str().unwrap(),
+        "--tracks",
+        est.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    track(&args)
+}
+
+#[test]
+fn eval_json_names_the_protocol_and_never_prints_nan() {
+    let dir = temp_dir("eval-json");
+    let gt = write(
+        &dir,
+        "gt.txt",
+        &(1..=4).map(|f| mot_row(f, 1, 1.0, 1.0)).collect::<String>(),
+    );
+    // Nothing matches: MOTP and LocA are undefined.
+    let est = write(&dir, "est.txt", &mot_row(1, 5, 9.0, 9.0));
+    let out = eval_files(
+        &gt,
+        &est,
+        &["--distance", "ground", "--threshold", "0.75", "--json"],
+    );
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(!text.contains("NaN") && !text.contains("-0.0"), "{text}");
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(v["distance"], "ground");
+    assert_eq!(v["threshold"], 0.75);
+    assert!(v["MOTP"].is_null() && v["LocA"].is_null(), "{text}");
+    for key in ["HOTA", "DetA", "AssA", "MOTA", "IDF1"] {
+        assert!(v[key].is_number(), "{key}: {text}");
+    }
+    assert_eq!(
+        (v["MT"].as_u64(), v["ML"].as_u64()),
+        (Some(0), Some(1)),
+        "{text}"
+    );
+    assert_eq!(v["Frag"], 0);
+    // The table has the HOTA line too.
+    let out = eval_files(&gt, &gt, &[]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let table = String::from_utf8_lossy(&out.stdout);
+    for key in ["HOTA", "DetA", "AssA", "LocA", "MT", "PT", "ML", "Frag"] {
+        assert!(table.contains(key), "{key}: {table}");
+    }
+    assert!(stderr(&out).is_empty(), "{}", stderr(&out));
+}
+
+#[test]
+fn eval_rejects_bad_thresholds() {
+    let dir = temp_dir("eval-threshold");
+    let gt = write(&dir, "gt.txt", &mot_row(1, 1, 1.0, 1.0));
+    for bad in [
+        &["--threshold", "nan"][..],
+        &["--threshold", "0"],
+        &["--threshold", "-1"],
+        &["--threshold=-0.5"],
+        &["--threshold", "inf"],
+        &["--distance", "ground", "--threshold", "NaN"],
+    ] {
+        let out = eval_files(&gt, &gt, bad);
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{bad:?}: {err}");
+        assert!(
+            err.contains("--threshold") && err.contains("greater than 0"),
+            "{bad:?}: {err}"
+        );
+        assert!(
+            !err.contains("panicked") && out.stdout.is_empty(),
+            "{bad:?}: {err}"
+        );
+    }
+}
+
+#[test]
+fn eval_rejects_empty_ground_truth() {
+    let dir = temp_dir("eval-empty");
+    let gt = write(&dir, "empty_gt.txt", "\n\n");
+    let est = write(&dir, "est.txt", &mot_row(1, 1, 1.0, 1.0));
+    let out = eval_files(&gt, &est, &["--json"]);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("empty_gt.txt") && err.contains("no rows"),
+        "{err}"
+    );
+    assert!(out.stdout.is_empty());
+    // An empty estimate is a valid (bad) result, with a warning.
+    let none = write(&dir, "none.txt", "");
+    let out = eval_files(&est, &none, &["--json"]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    assert!(stderr(&out).contains("only 0 of the 1"), "{}", stderr(&out));
+}
+
+#[test]
+fn eval_rejects_duplicate_frame_and_id() {
+    let dir = temp_dir("eval-dup");
+    let good = write(
+        &dir,
+        "good.txt",
+        &(mot_row(1, 1, 1.0, 1.0) + &mot_row(1, 2, 3.0, 1.0)),
+    );
+    let dup_gt = write(
+        &dir,
+        "dup_gt.txt",
+        &(mot_row(1, 1, 1.0, 1.0) + &mot_row(2, 1, 1.0, 1.0) + &mot_row(2, 1, 1.5, 1.0)),
+    );
+    let dup_csv = write(
+        &dir,
+        "dup_tracks.csv",
+        "frame,id,x,y,z,half_x,half_y,half_z\n1,4,1,1,0.8,0.3,0.3,0.8\n1,4,3,1,0.8,0.3,0.3,0.8\n",
+    );
+    for (gt, est, place) in [
+        (&dup_gt, &good, "dup_gt.txt:3:"),
+        (&good, &dup_csv, "dup_tracks.csv:3:"),
+    ] {
+        let out = eval_files(gt, est, &[]);
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(
+            err.contains(place) && err.contains("line 2"),
+            "{place}: {err}"
+        );
+        assert!(out.stdout.is_empty(), "{err}");
+    }
+}
+
+#[test]
+fn eval_warns_when_frames_barely_overlap() {
+    let dir = temp_dir("eval-shift");
+    // Ground truth on even frames, the estimate numbered one lower.
+    let gt: String = (1..=20).map(|f| mot_row(2 * f, 1, 1.0, 1.0)).collect();
+    let est: String = (1..=20).map(|f| mot_row(2 * f - 1, 7, 1.0, 1.0)).collect();
+    let gt = write(&dir, "gt.txt", &gt);
+    let est = write(&dir, "est.txt", &est);
+    let out = eval_files(&gt, &est, &["--json"]);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    for part in ["warning: only 0 of the 20", "adding 1 ", "overlap 20"] {
+        assert!(err.contains(part), "`{part}` not in: {err}");
+    }
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(
+        (v["gt_frames"].as_u64(), v["overlap_frames"].as_u64()),
+        (Some(20), Some(0))
+    );
+    // Most frames overlapping: no warning.
+    let out = eval_files(&gt, &gt, &[]);
+    assert!(stderr(&out).is_empty(), "{}", stderr(&out));
+}

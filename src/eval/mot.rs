@@ -18,7 +18,7 @@
 //! matched frame (py-motmetrics `num_fragmentations`); frames in which the
 //! person is absent from the ground truth are skipped, not missed.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::Path;
 
 use serde::Serialize;
@@ -52,8 +52,9 @@ const TRACKS_HEADER: [&str; 8] = ["frame", "id", "x", "y", "z", "half_x", "half_
 /// - the MOT world layout without header, space separated:
 ///   `frame id -1 -1 -1 -1 -1 x y z half_x half_y half_z`.
 ///
-/// Blank lines are skipped. Non-finite numbers, negative half extents and
-/// wrong column counts are errors naming the file, line and field.
+/// Blank lines are skipped. Non-finite numbers, negative half extents,
+/// wrong column counts and a second row for the same (frame, id) are errors
+/// naming the file, line and field.
 pub fn read_boxes(path: &Path) -> Result<Vec<BoxRow>> {
     // Bad UTF-8 is the user's input (exit 2), not an I/O failure (exit 1).
     let text = crate::io::read_text(path)?;
@@ -70,15 +71,28 @@ pub fn read_boxes(path: &Path) -> Result<Vec<BoxRow>> {
         let (n, header) = lines.next().unwrap_or_default();
         check_tracks_header(path, n, header)?;
     }
-    lines
-        .map(|(n, line)| {
-            if is_csv {
-                parse_tracks_line(path, n, line)
-            } else {
-                parse_mot_line(path, n, line)
-            }
-        })
-        .collect()
+    let mut first_line: HashMap<(i64, u64), usize> = HashMap::new();
+    let mut rows = Vec::new();
+    for (n, line) in lines {
+        let row = if is_csv {
+            parse_tracks_line(path, n, line)?
+        } else {
+            parse_mot_line(path, n, line)?
+        };
+        if let Some(first) = first_line.insert((row.frame, row.id), n) {
+            return Err(Error::input(
+                path,
+                Some(n),
+                format!(
+                    "second row for frame {}, id {} (the first is on line {first}): \
+                     one row per id and frame",
+                    row.frame, row.id
+                ),
+            ));
+        }
+        rows.push(row);
+    }
+    Ok(rows)
 }
 
 /// Rejects a tracks CSV whose header is not exactly [`TRACKS_HEADER`].
@@ -250,6 +264,17 @@ pub fn giou_distance(a: &BoxRow, b: &BoxRow) -> f64 {
     0.5 * (1.0 - giou)
 }
 
+/// Checks a match threshold: a finite number above zero.
+pub fn check_threshold(threshold: f64) -> std::result::Result<(), String> {
+    if threshold.is_finite() && threshold > 0.0 {
+        Ok(())
+    } else {
+        Err(format!(
+            "must be a finite number greater than 0, got {threshold}"
+        ))
+    }
+}
+
 /// Scores of one estimate against ground truth. Percentages are 0-100 and NaN
 /// when undefined (e.g. no ground truth at all); NaN serialises as `null` and
 /// zero never as `-0.0`.
@@ -341,7 +366,7 @@ pub struct MotScores {
 /// Scores `est` against `gt`: CLEAR MOT, IDF1, MT / PT / ML and
 /// fragmentations with pairs farther than `threshold` never matching, HOTA
 /// with similarity `max(0, 1 - d / threshold)`, OSPA(2) with cut-off
-/// [`OSPA_CUTOFF`].
+/// [`OSPA_CUTOFF`]. `threshold` must pass [`check_threshold`].
 pub fn evaluate(gt: &[BoxRow], est: &[BoxRow], distance: Distance, threshold: f64) -> MotScores {
     let seq = Sequence::new(gt, est);
     let clear = clear_mot(&seq, distance, threshold);
@@ -393,6 +418,70 @@ pub fn evaluate(gt: &[BoxRow], est: &[BoxRow], distance: Distance, threshold: f6
         gt_ids: distinct_ids(gt),
         est_ids: distinct_ids(est),
     }
+}
+
+/// [`MotScores`] with the protocol that produced them, for `track eval --json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct MotReport<'a> {
+    /// The pairwise distance.
+    pub distance: Distance,
+    /// The match threshold (also HOTA's zero-similarity distance).
+    #[serde(serialize_with = "super::json_number")]
+    pub threshold: f64,
+    /// The scores, as keys of the same object.
+    #[serde(flatten)]
+    pub scores: &'a MotScores,
+}
+
+/// A warning when fewer than half of the ground-truth frames have any
+/// estimate: most likely the two files number frames differently (e.g. one
+/// from 0, the other from 1, with ground truth on every other frame), and
+/// the scores then mostly measure that. Suggests the
+/// frame shift that would overlap more, if one of +-1 or the difference of
+/// the first frames does. `None` when the overlap is fine or `gt` is empty.
+pub fn overlap_warning(gt: &[BoxRow], est: &[BoxRow]) -> Option<String> {
+    let gt_frames: BTreeSet<i64> = gt.iter().map(|r| r.frame).collect();
+    let est_frames: BTreeSet<i64> = est.iter().map(|r| r.frame).collect();
+    // Ground-truth frames f with an estimate numbered f - shift.
+    let overlap = |shift: i64| {
+        gt_frames
+            .iter()
+            .filter(|&&f| est_frames.contains(&(f - shift)))
+            .count()
+    };
+    let n = overlap(0);
+    if gt_frames.is_empty() || 2 * n >= gt_frames.len() {
+        return None;
+    }
+    let span = |s: &BTreeSet<i64>| match (s.first(), s.last()) {
+        (Some(a), Some(b)) => format!("{a}..{b}"),
+        _ => "none".to_string(),
+    };
+    let mut text = format!(
+        "warning: only {n} of the {} ground-truth frames ({}) have any estimate \
+         (estimated frames: {}); every ground-truth row of the others counts as missed",
+        gt_frames.len(),
+        span(&gt_frames),
+        span(&est_frames)
+    );
+    let mut shifts = vec![1, -1];
+    if let (Some(g), Some(e)) = (gt_frames.first(), est_frames.first()) {
+        shifts.push(g - e);
+    }
+    let best = shifts
+        .into_iter()
+        .filter(|&s| s != 0)
+        .map(|s| (overlap(s), s))
+        .max_by_key(|&(count, s)| (count, std::cmp::Reverse(s.abs())));
+    if let Some((count, shift)) = best.filter(|&(count, _)| count > n) {
+        text.push_str(&format!(
+            "; adding {shift} to the estimate's frame numbers would overlap {count}"
+        ));
+        if shift.abs() == 1 {
+            text.push_str(" (is one file numbered from 0 and the other from 1?)");
+        }
+    }
+    Some(text)
 }
 
 /// Number of distinct ids among `rows`.
@@ -960,6 +1049,80 @@ mod tests {
         let est = vec![row(1, 10, 0.0, 0.0), row(3, 10, 0.0, 0.0)];
         let s = evaluate(&gt, &est, Distance::Ground, 1.0);
         assert_eq!((s.mt, s.frag, s.gt_frames, s.overlap_frames), (1, 0, 2, 2));
+    }
+
+    #[test]
+    fn json_has_no_nan_and_names_the_protocol() {
+        let s = evaluate(&[], &[], Distance::Ground, 1.0);
+        let report = MotReport {
+            distance: Distance::Ground,
+            threshold: 1.0,
+            scores: &s,
+        };
+        let text = serde_json::to_string(&report).unwrap();
+        assert!(!text.contains("NaN") && !text.contains("-0.0"), "{text}");
+        let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        assert_eq!(v["distance"], "ground");
+        assert_eq!(v["threshold"], 1.0);
+        assert!(v["MOTA"].is_null() && v["HOTA"].is_null(), "{text}");
+        assert_eq!(v["FP"], 0);
+    }
+
+    #[test]
+    fn thresholds_must_be_positive_and_finite() {
+        assert!(check_threshold(0.5).is_ok());
+        for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+            assert!(check_threshold(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn shifted_frame_numbers_are_warned_about() {
+        let frames =
+            |v: Vec<i64>| -> Vec<BoxRow> { v.into_iter().map(|f| row(f, 1, 0.0, 0.0)).collect() };
+        // Dense frames off by one still overlap 9 of 10: no warning.
+        let gt = frames((1..=10).collect());
+        assert_eq!(overlap_warning(&gt, &frames((0..=9).collect())), None);
+        // Ground truth on even frames, estimates on odd ones: nothing overlaps.
+        let gt = frames((1..=10).map(|f| 2 * f).collect());
+        let est = frames((1..=10).map(|f| 2 * f - 1).collect());
+        let w = overlap_warning(&gt, &est).unwrap();
+        for part in [
+            "only 0 of the 10",
+            "(2..20)",
+            "(estimated frames: 1..19)",
+            "adding 1 ",
+            "overlap 10",
+            "from 0",
+        ] {
+            assert!(w.contains(part), "`{part}` not in: {w}");
+        }
+        // Frames counted from elsewhere: the difference of the first frames.
+        let w = overlap_warning(&gt, &frames((100..110).map(|f| 2 * f).collect())).unwrap();
+        assert!(w.contains("adding -198 ") && !w.contains("from 0"), "{w}");
+        // No estimate at all.
+        let w = overlap_warning(&gt, &[]).unwrap();
+        assert!(
+            w.contains("estimated frames: none") && !w.contains("adding"),
+            "{w}"
+        );
+        assert_eq!(overlap_warning(&[], &gt), None);
+    }
+
+    #[test]
+    fn duplicate_frame_and_id_names_both_lines() {
+        let path = write_temp(
+            "dup.txt",
+            "1 7 -1 -1 -1 -1 -1 1 2 0.8 0.3 0.3 0.8\n1 8 -1 -1 -1 -1 -1 1 2 0.8 0.3 0.3 0.8\n\n1 7 -1 -1 -1 -1 -1 1 2 0.8 0.3 0.3 0.8\n",
+        );
+        let err = read_boxes(&path).unwrap_err();
+        assert_eq!(err.exit_code(), 2);
+        let text = err.to_string();
+        assert!(
+            text.contains("dup.txt:4:") && text.contains("line 1") && text.contains("id 7"),
+            "{text}"
+        );
+        std::fs::remove_file(path).ok();
     }
 
     fn write_temp(name: &str, text: &str) -> std::path::PathBuf {
