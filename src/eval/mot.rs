@@ -1,12 +1,24 @@
-//! CLEAR MOT, IDF1 and OSPA(2) for 3D box tracks.
+//! CLEAR MOT, IDF1, MT / PT / ML, fragmentations, HOTA and OSPA(2) for 3D
+//! box tracks.
 //!
 //! This module owns reading ground-truth and estimated tracks
 //! ([`read_boxes`]), the pairwise distances ([`Distance`]) and the scores
 //! ([`evaluate`], [`ospa2`], [`ospa2_per_frame`]). CLEAR MOT and IDF1 follow
 //! py-motmetrics 1.4.0 event by event, so that our numbers can be compared
-//! with published ones; OSPA(2) follows `shared/fixtures/README.md`.
+//! with published ones; HOTA follows TrackEval (see [`super::hota`] for the
+//! similarity it is given); OSPA(2) follows `shared/fixtures/README.md`.
+//!
+//! MT / PT / ML classify each ground-truth trajectory by the share of its
+//! frames in which CLEAR MOT matched it (a switch counts as matched):
+//! mostly tracked at 80 % or more, mostly lost below 20 %, partially tracked
+//! in between. py-motmetrics 1.4.0's `track_ratios` also counts its extra
+//! TRANSFER / ASCEND / MIGRATE events in both numerator and denominator;
+//! these do not, which is the textbook definition. A fragmentation is a
+//! matched-to-missed change of a trajectory between its first and its last
+//! matched frame (py-motmetrics `num_fragmentations`); frames in which the
+//! person is absent from the ground truth are skipped, not missed.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::Path;
 
 use serde::Serialize;
@@ -40,8 +52,9 @@ const TRACKS_HEADER: [&str; 8] = ["frame", "id", "x", "y", "z", "half_x", "half_
 /// - the MOT world layout without header, space separated:
 ///   `frame id -1 -1 -1 -1 -1 x y z half_x half_y half_z`.
 ///
-/// Blank lines are skipped. Non-finite numbers, negative half extents and
-/// wrong column counts are errors naming the file, line and field.
+/// Blank lines are skipped. Non-finite numbers, negative half extents,
+/// wrong column counts and a second row for the same (frame, id) are errors
+/// naming the file, line and field.
 pub fn read_boxes(path: &Path) -> Result<Vec<BoxRow>> {
     // Bad UTF-8 is the user's input (exit 2), not an I/O failure (exit 1).
     let text = crate::io::read_text(path)?;
@@ -58,15 +71,28 @@ pub fn read_boxes(path: &Path) -> Result<Vec<BoxRow>> {
         let (n, header) = lines.next().unwrap_or_default();
         check_tracks_header(path, n, header)?;
     }
-    lines
-        .map(|(n, line)| {
-            if is_csv {
-                parse_tracks_line(path, n, line)
-            } else {
-                parse_mot_line(path, n, line)
-            }
-        })
-        .collect()
+    let mut first_line: HashMap<(i64, u64), usize> = HashMap::new();
+    let mut rows = Vec::new();
+    for (n, line) in lines {
+        let row = if is_csv {
+            parse_tracks_line(path, n, line)?
+        } else {
+            parse_mot_line(path, n, line)?
+        };
+        if let Some(first) = first_line.insert((row.frame, row.id), n) {
+            return Err(Error::input(
+                path,
+                Some(n),
+                format!(
+                    "second row for frame {}, id {} (the first is on line {first}): \
+                     one row per id and frame",
+                    row.frame, row.id
+                ),
+            ));
+        }
+        rows.push(row);
+    }
+    Ok(rows)
 }
 
 /// Rejects a tracks CSV whose header is not exactly [`TRACKS_HEADER`].
@@ -238,28 +264,63 @@ pub fn giou_distance(a: &BoxRow, b: &BoxRow) -> f64 {
     0.5 * (1.0 - giou)
 }
 
+/// Checks a match threshold: a finite number above zero.
+pub fn check_threshold(threshold: f64) -> std::result::Result<(), String> {
+    if threshold.is_finite() && threshold > 0.0 {
+        Ok(())
+    } else {
+        Err(format!(
+            "must be a finite number greater than 0, got {threshold}"
+        ))
+    }
+}
+
 /// Scores of one estimate against ground truth. Percentages are 0-100 and NaN
-/// when undefined (e.g. no ground truth at all); NaN serialises as `null`.
+/// when undefined (e.g. no ground truth at all); NaN serialises as `null` and
+/// zero never as `-0.0`.
 #[derive(Debug, Clone, Serialize)]
 pub struct MotScores {
     /// Multiple Object Tracking Accuracy, `100 * (1 - (FN + FP + IDs) / gt_rows)`.
     #[serde(rename = "MOTA")]
+    #[serde(serialize_with = "super::json_number")]
     pub mota: f64,
     /// Mean distance of the matched pairs (in the distance's unit, not percent).
     #[serde(rename = "MOTP")]
+    #[serde(serialize_with = "super::json_number")]
     pub motp: f64,
     /// Identity F1, `2 IDTP / (gt_rows + est_rows)`.
     #[serde(rename = "IDF1")]
+    #[serde(serialize_with = "super::json_number")]
     pub idf1: f64,
     /// Identity precision, `IDTP / est_rows`.
     #[serde(rename = "IDP")]
+    #[serde(serialize_with = "super::json_number")]
     pub idp: f64,
     /// Identity recall, `IDTP / gt_rows`.
     #[serde(rename = "IDR")]
+    #[serde(serialize_with = "super::json_number")]
     pub idr: f64,
+    /// Higher Order Tracking Accuracy (TrackEval), mean over its 19 alphas.
+    #[serde(rename = "HOTA")]
+    #[serde(serialize_with = "super::json_number")]
+    pub hota: f64,
+    /// HOTA's detection accuracy.
+    #[serde(rename = "DetA")]
+    #[serde(serialize_with = "super::json_number")]
+    pub det_a: f64,
+    /// HOTA's association accuracy.
+    #[serde(rename = "AssA")]
+    #[serde(serialize_with = "super::json_number")]
+    pub ass_a: f64,
+    /// HOTA's localisation accuracy (mean similarity of its true positives).
+    #[serde(rename = "LocA")]
+    #[serde(serialize_with = "super::json_number")]
+    pub loc_a: f64,
     /// Matched estimates over all estimates.
+    #[serde(serialize_with = "super::json_number")]
     pub precision: f64,
     /// Matched ground truth over all ground truth.
+    #[serde(serialize_with = "super::json_number")]
     pub recall: f64,
     /// Estimates matched to no ground truth.
     #[serde(rename = "FP")]
@@ -270,11 +331,28 @@ pub struct MotScores {
     /// Identity switches.
     #[serde(rename = "IDs")]
     pub ids: usize,
+    /// Ground-truth trajectories matched in at least 80 % of their frames.
+    #[serde(rename = "MT")]
+    pub mt: usize,
+    /// Ground-truth trajectories matched in 20 % to 80 % of their frames.
+    #[serde(rename = "PT")]
+    pub pt: usize,
+    /// Ground-truth trajectories matched in less than 20 % of their frames.
+    #[serde(rename = "ML")]
+    pub ml: usize,
+    /// Fragmentations: matched-to-missed changes within trajectories.
+    #[serde(rename = "Frag")]
+    pub frag: usize,
     /// OSPA(2) over the whole sequence, order 1, cut-off [`OSPA_CUTOFF`].
     #[serde(rename = "OSPA2")]
+    #[serde(serialize_with = "super::json_number")]
     pub ospa2: f64,
     /// Distinct frames in ground truth and estimate together.
     pub frames: usize,
+    /// Frames with ground truth.
+    pub gt_frames: usize,
+    /// Frames with ground truth and at least one estimate.
+    pub overlap_frames: usize,
     /// Ground-truth rows (person-frames).
     pub gt_rows: usize,
     /// Estimated rows (track-frames).
@@ -285,14 +363,21 @@ pub struct MotScores {
     pub est_ids: usize,
 }
 
-/// Scores `est` against `gt`: CLEAR MOT and IDF1 with pairs farther than
-/// `threshold` never matching, OSPA(2) with cut-off [`OSPA_CUTOFF`].
+/// Scores `est` against `gt`: CLEAR MOT, IDF1, MT / PT / ML and
+/// fragmentations with pairs farther than `threshold` never matching, HOTA
+/// with similarity `max(0, 1 - d / threshold)`, OSPA(2) with cut-off
+/// [`OSPA_CUTOFF`]. `threshold` must pass [`check_threshold`].
 pub fn evaluate(gt: &[BoxRow], est: &[BoxRow], distance: Distance, threshold: f64) -> MotScores {
     let seq = Sequence::new(gt, est);
     let clear = clear_mot(&seq, distance, threshold);
     let idtp = id_true_positives(&clear.pair_frames, gt, est);
+    let hota = super::hota::hota(&seq.gt, &seq.est, distance, threshold);
     let (n_gt, n_est) = (gt.len() as f64, est.len() as f64);
     let errors = (clear.misses + clear.false_positives + clear.switches) as f64;
+    let tracks = || clear.gt_tracks.values();
+    let mt = tracks().filter(|t| 5 * t.matched >= 4 * t.present).count();
+    let ml = tracks().filter(|t| 5 * t.matched < t.present).count();
+    let with_gt = |k: &usize| !seq.gt[*k].is_empty();
     MotScores {
         mota: 100.0 - super::percent(errors, n_gt),
         motp: if clear.matches == 0 {
@@ -303,11 +388,19 @@ pub fn evaluate(gt: &[BoxRow], est: &[BoxRow], distance: Distance, threshold: f6
         idf1: super::percent(2.0 * idtp, n_gt + n_est),
         idp: super::percent(idtp, n_est),
         idr: super::percent(idtp, n_gt),
+        hota: 100.0 * hota.hota,
+        det_a: 100.0 * hota.det_a,
+        ass_a: 100.0 * hota.ass_a,
+        loc_a: 100.0 * hota.loc_a,
         precision: super::percent(clear.matches as f64, n_est),
         recall: super::percent(clear.matches as f64, n_gt),
         fp: clear.false_positives,
         fn_: clear.misses,
         ids: clear.switches,
+        mt,
+        pt: clear.gt_tracks.len() - mt - ml,
+        ml,
+        frag: clear.fragmentations,
         ospa2: ospa2_over(
             &seq,
             0..seq.frames.len(),
@@ -316,11 +409,79 @@ pub fn evaluate(gt: &[BoxRow], est: &[BoxRow], distance: Distance, threshold: f6
             &mut Solver::new(),
         ),
         frames: seq.frames.len(),
+        gt_frames: (0..seq.frames.len()).filter(with_gt).count(),
+        overlap_frames: (0..seq.frames.len())
+            .filter(|k| with_gt(k) && !seq.est[*k].is_empty())
+            .count(),
         gt_rows: gt.len(),
         est_rows: est.len(),
         gt_ids: distinct_ids(gt),
         est_ids: distinct_ids(est),
     }
+}
+
+/// [`MotScores`] with the protocol that produced them, for `track eval --json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct MotReport<'a> {
+    /// The pairwise distance.
+    pub distance: Distance,
+    /// The match threshold (also HOTA's zero-similarity distance).
+    #[serde(serialize_with = "super::json_number")]
+    pub threshold: f64,
+    /// The scores, as keys of the same object.
+    #[serde(flatten)]
+    pub scores: &'a MotScores,
+}
+
+/// A warning when fewer than half of the ground-truth frames have any
+/// estimate: most likely the two files number frames differently (e.g. one
+/// from 0, the other from 1, with ground truth on every other frame), and
+/// the scores then mostly measure that. Suggests the
+/// frame shift that would overlap more, if one of +-1 or the difference of
+/// the first frames does. `None` when the overlap is fine or `gt` is empty.
+pub fn overlap_warning(gt: &[BoxRow], est: &[BoxRow]) -> Option<String> {
+    let gt_frames: BTreeSet<i64> = gt.iter().map(|r| r.frame).collect();
+    let est_frames: BTreeSet<i64> = est.iter().map(|r| r.frame).collect();
+    // Ground-truth frames f with an estimate numbered f - shift.
+    let overlap = |shift: i64| {
+        gt_frames
+            .iter()
+            .filter(|&&f| est_frames.contains(&(f - shift)))
+            .count()
+    };
+    let n = overlap(0);
+    if gt_frames.is_empty() || 2 * n >= gt_frames.len() {
+        return None;
+    }
+    let span = |s: &BTreeSet<i64>| match (s.first(), s.last()) {
+        (Some(a), Some(b)) => format!("{a}..{b}"),
+        _ => "none".to_string(),
+    };
+    let mut text = format!(
+        "warning: only {n} of the {} ground-truth frames ({}) have any estimate \
+         (estimated frames: {}); every ground-truth row of the others counts as missed",
+        gt_frames.len(),
+        span(&gt_frames),
+        span(&est_frames)
+    );
+    let mut shifts = vec![1, -1];
+    if let (Some(g), Some(e)) = (gt_frames.first(), est_frames.first()) {
+        shifts.push(g - e);
+    }
+    let best = shifts
+        .into_iter()
+        .filter(|&s| s != 0)
+        .map(|s| (overlap(s), s))
+        .max_by_key(|&(count, s)| (count, std::cmp::Reverse(s.abs())));
+    if let Some((count, shift)) = best.filter(|&(count, _)| count > n) {
+        text.push_str(&format!(
+            "; adding {shift} to the estimate's frame numbers would overlap {count}"
+        ));
+        if shift.abs() == 1 {
+            text.push_str(" (is one file numbered from 0 and the other from 1?)");
+        }
+    }
+    Some(text)
 }
 
 /// Number of distinct ids among `rows`.
@@ -375,6 +536,21 @@ struct ClearCounts {
     distance_sum: f64,
     /// For each (gt id, est id): frames in which they were within threshold.
     pair_frames: HashMap<(u64, u64), usize>,
+    /// Per gt id: frames present and matched, for MT / PT / ML and Frag.
+    gt_tracks: HashMap<u64, GtTrack>,
+    /// Matched-to-missed changes of gt trajectories (py-motmetrics' FRAG).
+    fragmentations: usize,
+}
+
+/// What MT / PT / ML and fragmentations need of one gt trajectory.
+#[derive(Debug, Default)]
+struct GtTrack {
+    /// Frames in which it exists.
+    present: usize,
+    /// Frames in which it was matched (switches included).
+    matched: usize,
+    /// Missed since its last match: a fragmentation if it is matched again.
+    in_gap: bool,
 }
 
 /// Replays py-motmetrics 1.4.0 `MOTAccumulator.update` over the frames: every
@@ -415,6 +591,24 @@ impl Accumulator {
         }
         self.counts.misses += self.gt_done.iter().filter(|done| !**done).count();
         self.counts.false_positives += self.est_done.iter().filter(|done| !**done).count();
+        self.count_track_states(gts);
+    }
+
+    /// MT / PT / ML and fragmentation bookkeeping, once the frame is matched.
+    fn count_track_states(&mut self, gts: &[&BoxRow]) {
+        for (g, &done) in gts.iter().zip(&self.gt_done) {
+            let t = self.counts.gt_tracks.entry(g.id).or_default();
+            t.present += 1;
+            if done {
+                if t.in_gap {
+                    self.counts.fragmentations += 1;
+                    t.in_gap = false;
+                }
+                t.matched += 1;
+            } else if t.matched > 0 {
+                t.in_gap = true;
+            }
+        }
     }
 
     /// IDF1 counts every within-threshold pair of every frame, matched or not
@@ -673,10 +867,12 @@ fn fixed(v: f64, decimals: usize) -> String {
     }
 }
 
-/// Aligned two-line table of `scores`, percentages with two decimals.
+/// Aligned table of `scores`, percentages with two decimals: CLEAR MOT,
+/// identity and OSPA(2) scores on the first two lines, HOTA and the
+/// trajectory counts on the next two.
 pub fn format_table(scores: &MotScores) -> String {
     let pct = |v: f64| fixed(v, 2);
-    let cells: Vec<(&str, String)> = vec![
+    let clear: Vec<(&str, String)> = vec![
         ("MOTA", pct(scores.mota)),
         ("MOTP", fixed(scores.motp, 3)),
         ("IDF1", pct(scores.idf1)),
@@ -692,9 +888,22 @@ pub fn format_table(scores: &MotScores) -> String {
         ("GT", format!("{}/{}", scores.gt_ids, scores.gt_rows)),
         ("est", format!("{}/{}", scores.est_ids, scores.est_rows)),
     ];
-    let header: Vec<String> = cells.iter().map(|(h, _)| h.to_string()).collect();
-    let values: Vec<String> = cells.into_iter().map(|(_, v)| v).collect();
-    super::aligned_table(&header, &[values])
+    let hota: Vec<(&str, String)> = vec![
+        ("HOTA", pct(scores.hota)),
+        ("DetA", pct(scores.det_a)),
+        ("AssA", pct(scores.ass_a)),
+        ("LocA", pct(scores.loc_a)),
+        ("MT", scores.mt.to_string()),
+        ("PT", scores.pt.to_string()),
+        ("ML", scores.ml.to_string()),
+        ("Frag", scores.frag.to_string()),
+    ];
+    let table = |cells: Vec<(&str, String)>| {
+        let header: Vec<String> = cells.iter().map(|(h, _)| h.to_string()).collect();
+        let values: Vec<String> = cells.into_iter().map(|(_, v)| v).collect();
+        super::aligned_table(&header, &[values])
+    };
+    table(clear) + &table(hota)
 }
 
 #[cfg(test)]
@@ -817,6 +1026,105 @@ mod tests {
         assert_eq!(over_time, vec![(1, 0.0), (2, 1.0)]);
     }
 
+    #[test]
+    fn trajectories_are_classified_and_fragments_counted() {
+        // gt 1: matched 4 of 5 frames (80 %: MT), one gap inside -> 1 frag;
+        // gt 2: matched 1 of 5 (20 %: PT), trailing misses are no fragment;
+        // gt 3: matched 0 of 5 (ML).
+        let gt: Vec<BoxRow> = (1..=5)
+            .flat_map(|f| {
+                [
+                    row(f, 1, 0.0, 0.0),
+                    row(f, 2, 5.0, 0.0),
+                    row(f, 3, 9.0, 0.0),
+                ]
+            })
+            .collect();
+        let mut est: Vec<BoxRow> = [1, 2, 4, 5].iter().map(|&f| row(f, 10, 0.0, 0.0)).collect();
+        est.push(row(1, 20, 5.0, 0.0));
+        let s = evaluate(&gt, &est, Distance::Ground, 1.0);
+        assert_eq!((s.mt, s.pt, s.ml, s.frag), (1, 1, 1, 1));
+        // Absence from the ground truth is not a miss: no fragment.
+        let gt = vec![row(1, 1, 0.0, 0.0), row(3, 1, 0.0, 0.0)];
+        let est = vec![row(1, 10, 0.0, 0.0), row(3, 10, 0.0, 0.0)];
+        let s = evaluate(&gt, &est, Distance::Ground, 1.0);
+        assert_eq!((s.mt, s.frag, s.gt_frames, s.overlap_frames), (1, 0, 2, 2));
+    }
+
+    #[test]
+    fn json_has_no_nan_and_names_the_protocol() {
+        let s = evaluate(&[], &[], Distance::Ground, 1.0);
+        let report = MotReport {
+            distance: Distance::Ground,
+            threshold: 1.0,
+            scores: &s,
+        };
+        let text = serde_json::to_string(&report).unwrap();
+        assert!(!text.contains("NaN") && !text.contains("-0.0"), "{text}");
+        let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        assert_eq!(v["distance"], "ground");
+        assert_eq!(v["threshold"], 1.0);
+        assert!(v["MOTA"].is_null() && v["HOTA"].is_null(), "{text}");
+        assert_eq!(v["FP"], 0);
+    }
+
+    #[test]
+    fn thresholds_must_be_positive_and_finite() {
+        assert!(check_threshold(0.5).is_ok());
+        for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+            assert!(check_threshold(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn shifted_frame_numbers_are_warned_about() {
+        let frames =
+            |v: Vec<i64>| -> Vec<BoxRow> { v.into_iter().map(|f| row(f, 1, 0.0, 0.0)).collect() };
+        // Dense frames off by one still overlap 9 of 10: no warning.
+        let gt = frames((1..=10).collect());
+        assert_eq!(overlap_warning(&gt, &frames((0..=9).collect())), None);
+        // Ground truth on even frames, estimates on odd ones: nothing overlaps.
+        let gt = frames((1..=10).map(|f| 2 * f).collect());
+        let est = frames((1..=10).map(|f| 2 * f - 1).collect());
+        let w = overlap_warning(&gt, &est).unwrap();
+        for part in [
+            "only 0 of the 10",
+            "(2..20)",
+            "(estimated frames: 1..19)",
+            "adding 1 ",
+            "overlap 10",
+            "from 0",
+        ] {
+            assert!(w.contains(part), "`{part}` not in: {w}");
+        }
+        // Frames counted from elsewhere: the difference of the first frames.
+        let w = overlap_warning(&gt, &frames((100..110).map(|f| 2 * f).collect())).unwrap();
+        assert!(w.contains("adding -198 ") && !w.contains("from 0"), "{w}");
+        // No estimate at all.
+        let w = overlap_warning(&gt, &[]).unwrap();
+        assert!(
+            w.contains("estimated frames: none") && !w.contains("adding"),
+            "{w}"
+        );
+        assert_eq!(overlap_warning(&[], &gt), None);
+    }
+
+    #[test]
+    fn duplicate_frame_and_id_names_both_lines() {
+        let path = write_temp(
+            "dup.txt",
+            "1 7 -1 -1 -1 -1 -1 1 2 0.8 0.3 0.3 0.8\n1 8 -1 -1 -1 -1 -1 1 2 0.8 0.3 0.3 0.8\n\n1 7 -1 -1 -1 -1 -1 1 2 0.8 0.3 0.3 0.8\n",
+        );
+        let err = read_boxes(&path).unwrap_err();
+        assert_eq!(err.exit_code(), 2);
+        let text = err.to_string();
+        assert!(
+            text.contains("dup.txt:4:") && text.contains("line 1") && text.contains("id 7"),
+            "{text}"
+        );
+        std::fs::remove_file(path).ok();
+    }
+
     fn write_temp(name: &str, text: &str) -> std::path::PathBuf {
         let path = std::env::temp_dir().join(format!("track-mot-{}-{name}", std::process::id()));
         std::fs::write(&path, text).unwrap();
@@ -880,7 +1188,10 @@ mod tests {
     fn table_has_every_headline_number() {
         let gt = vec![row(1, 1, 0.0, 0.0)];
         let t = format_table(&evaluate(&gt, &gt, Distance::Giou, 0.5));
-        for key in ["MOTA", "IDF1", "FP", "FN", "IDs", "OSPA2", "100.00"] {
+        for key in [
+            "MOTA", "IDF1", "FP", "FN", "IDs", "OSPA2", "HOTA", "DetA", "AssA", "LocA", "MT", "PT",
+            "ML", "Frag", "100.00",
+        ] {
             assert!(t.contains(key), "{t}");
         }
     }
@@ -892,17 +1203,20 @@ mod tests {
         let t = format_table(&evaluate(&gt, &est, Distance::Giou, 0.5));
         assert!(t.ends_with('\n'), "{t:?}");
         let lines: Vec<&str> = t.lines().collect();
-        assert_eq!(lines.len(), 2, "{t}");
+        assert_eq!(lines.len(), 4, "{t}");
         // Right-aligned columns: equal line lengths, and every header ends
-        // where its value ends.
-        assert_eq!(lines[0].len(), lines[1].len(), "{t}");
+        // where its value ends, in both header-value pairs.
         let ends = |l: &str| -> Vec<usize> {
             let b = l.as_bytes();
             (0..b.len())
                 .filter(|&i| b[i] != b' ' && (i + 1 == b.len() || b[i + 1] == b' '))
                 .collect()
         };
-        assert_eq!(ends(lines[0]), ends(lines[1]), "{t}");
+        for pair in lines.chunks(2) {
+            assert_eq!(pair[0].len(), pair[1].len(), "{t}");
+            assert_eq!(ends(pair[0]), ends(pair[1]), "{t}");
+        }
+        assert!(lines[2].starts_with("HOTA") || lines[2].trim_start().starts_with("HOTA"));
         assert!(!t.contains("-0.00"), "{t}");
     }
 }

@@ -2,7 +2,7 @@
 """Independent scorer for `track eval-pose --protocol generic` (test only).
 
 Computes, from the two CSV files alone, the scores that
-`tests/eval_fixtures.rs` checks the Rust evaluator against:
+`tests/integration/eval_fixtures.rs` checks the Rust evaluator against:
 AP, recall and precision at 25..150 mm (VoxelPose's AP@K evaluation),
 false positives per frame, MPJPE and PCK of the per-frame optimal matching,
 IDF1 and ID switches. The definitions are those of `src/eval/pose_match.rs`:
@@ -174,7 +174,7 @@ HOW = (
     "shelf_est_shelf15 ../shared/data/shelf/gt_pose3d.csv "
     "../shared/fixtures/pose/est_shelf15.csv > tests/data/eval/pose_ap_expected.json. "
     "Protocol generic (joint index to joint index), match 500 mm, PCK 150 mm; "
-    "percentages 0-100, MPJPE in mm. tests/eval_fixtures.rs reproduces every "
+    "percentages 0-100, MPJPE in mm. tests/integration/eval_fixtures.rs reproduces every "
     "number to 0.01 and the counts exactly. tests/data/eval/pose_*_small.csv "
     "are hand-made: 5 frames, 3 actors of 4 joints; an identity switch, a "
     "duplicate, far and near (600 mm) false positives, joints missing on both "
