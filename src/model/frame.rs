@@ -1,7 +1,7 @@
 //! The plain data that flows through the tracker: detections in, estimates out.
 
 /// One 2D person detection in one camera image.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct Detection {
     /// `[left, top, width, height]` in pixels; width and height are positive.
     pub bbox: [f64; 4],
@@ -10,6 +10,10 @@ pub struct Detection {
     /// `[x, y, score]` per keypoint in the input convention; empty when the
     /// detector gives boxes only. A keypoint that was not found has score 0.
     pub keypoints: Vec<[f64; 3]>,
+    /// The detector's appearance (re-identification) embedding of the box,
+    /// as given (not normalised); empty when the detector gives none. All
+    /// detections of one input have the same dimension.
+    pub embedding: Vec<f32>,
 }
 
 impl Detection {

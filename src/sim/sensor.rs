@@ -121,6 +121,7 @@ fn true_detection(
         bbox,
         score,
         keypoints,
+        embedding: Vec::new(),
     }
 }
 
@@ -166,6 +167,7 @@ fn false_detection(camera: &Camera, keypoints: usize, rng: &mut Rng) -> Detectio
         bbox: [l, t, w, h],
         score: rng.range(0.3, 0.7),
         keypoints,
+        embedding: Vec::new(),
     }
 }
 

@@ -473,6 +473,7 @@ fn distortion_matches_opencv_and_round_trips() {
         bbox: [900.0, 500.0, 100.0, 200.0],
         score: 0.9,
         keypoints: vec![[950.0, 520.0, 0.8], [0.0, 0.0, 0.0]],
+        embedding: Vec::new(),
     };
     rt.undistort_detection(&mut det);
     let (u, v) = rt.undistort_pixel(950.0, 520.0);

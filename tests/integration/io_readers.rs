@@ -532,3 +532,89 @@ fn failed_writer_leaves_nothing_and_keeps_the_old_file() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The shared deep_sort `.npy` files (written by NumPy) hold the same boxes,
+/// in the same order, as the FairMOT `det.txt` files in `data/`, plus a
+/// 128-D embedding each; `track convert` keeps the embeddings.
+#[test]
+fn deepsort_npy_on_real_cmc1_matches_the_text_boxes_and_converts() {
+    let test = "deepsort_npy_on_real_cmc1_matches_the_text_boxes_and_converts";
+    let Some(npy) = paths::shared("data/cmc/CMC1/det_fairmot_reid", test) else {
+        return;
+    };
+    let dir = paths::data("cmc/CMC1");
+    let cams = io::load_cameras(&dir.join("cameras.json")).unwrap();
+    let txt: Vec<PathBuf> = cams
+        .iter()
+        .map(|c| dir.join("det_fairmot").join(format!("{}.txt", c.name)))
+        .collect();
+    let npys: Vec<PathBuf> = cams
+        .iter()
+        .map(|c| npy.join(format!("{}.npy", c.name)))
+        .collect();
+    let read = |format, paths: &[PathBuf]| -> Vec<Frame> {
+        io::open_detections(format, paths, &cams, &ReadOptions::default())
+            .unwrap()
+            .collect::<Result<_>>()
+            .unwrap()
+    };
+    let a = read(DetectionFormat::MotChallenge, &txt);
+    let b = read(DetectionFormat::DeepSort, &npys);
+    assert_eq!(a.len(), b.len());
+    let mut boxes = 0;
+    for (fa, fb) in a.iter().zip(&b) {
+        assert_eq!(fa.number, fb.number);
+        for (va, vb) in fa.views.iter().zip(&fb.views) {
+            let (va, vb) = (va.as_ref().unwrap(), vb.as_ref().unwrap());
+            assert_eq!(va.len(), vb.len(), "frame {}", fa.number);
+            for (da, db) in va.iter().zip(vb) {
+                // The text has 2 decimals for pixels and 4 for scores; the
+                // .npy keeps float32's.
+                for k in 0..4 {
+                    assert!((da.bbox[k] - db.bbox[k]).abs() <= 0.006, "{da:?} {db:?}");
+                }
+                assert!((da.score - db.score).abs() <= 6e-5);
+                assert_eq!(db.embedding.len(), 128);
+                boxes += 1;
+            }
+        }
+    }
+    assert!(boxes > 1000, "{boxes} boxes");
+    // convert keeps the embeddings: the JSON Lines read back are the same frames.
+    let tmp = std::env::temp_dir().join(format!("track-deepsort-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp).unwrap();
+    let cfg_path = tmp.join("c.toml");
+    let list = |p: &[PathBuf]| {
+        p.iter()
+            .map(|p| format!("{:?}", p.to_string_lossy()))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    std::fs::write(
+        &cfg_path,
+        format!(
+            "[cameras]\nfile = {:?}\n[detections]\nformat = \"deepsort\"\npaths = [{}]\n",
+            dir.join("cameras.json").to_string_lossy(),
+            list(&npys)
+        ),
+    )
+    .unwrap();
+    let cfg = track::Config::load(&cfg_path).unwrap();
+    let out = tmp.join("d.jsonl");
+    track::app::pipeline::convert(&cfg, &out).unwrap();
+    let c = read(DetectionFormat::Jsonl, std::slice::from_ref(&out));
+    assert_eq!(c.len(), b.len());
+    for (fc, fb) in c.iter().zip(&b) {
+        for (vc, vb) in fc.views.iter().zip(&fb.views) {
+            for (dc, db) in vc.as_ref().unwrap().iter().zip(vb.as_ref().unwrap()) {
+                // Embeddings exactly; serde_json's default float parsing may
+                // be one ulp off on the f64 box.
+                assert_eq!(dc.embedding, db.embedding);
+                for k in 0..4 {
+                    assert!((dc.bbox[k] - db.bbox[k]).abs() <= 1e-9 * db.bbox[k].abs().max(1.0));
+                }
+            }
+        }
+    }
+    std::fs::remove_dir_all(&tmp).ok();
+}

@@ -146,7 +146,7 @@ impl Config {
             if self.detections.format.is_empty() {
                 return err(
                     "detections.format",
-                    "missing: give \"motchallenge\", \"openpose\", \"jsonl\", \"alphapose\", \"mmpose\" or \"easymocap\" (only a config with [simulation] may leave it out)",
+                    "missing: give \"motchallenge\", \"openpose\", \"jsonl\", \"alphapose\", \"mmpose\", \"easymocap\" or \"deepsort\" (only a config with [simulation] may leave it out)",
                 );
             }
             if let Err(m) = self.detections.format.parse::<crate::io::DetectionFormat>() {

@@ -136,6 +136,7 @@ fn read_file(
                     bbox,
                     score,
                     keypoints: kps,
+                    embedding: Vec::new(),
                 })
             }
             None => person_detection(kps, opts).map(|mut d| {

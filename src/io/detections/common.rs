@@ -349,12 +349,78 @@ pub fn person_detection(keypoints: Vec<[f64; 3]>, opts: &ReadOptions) -> Option<
         bbox,
         score: score_sum / n as f64,
         keypoints,
+        embedding: Vec::new(),
     })
+}
+
+/// Checks one appearance embedding: every entry finite and not all zero (a
+/// zero vector has no direction, so it can only be a placeholder).
+pub fn check_embedding(e: &[f32]) -> std::result::Result<(), String> {
+    if let Some(k) = e.iter().position(|v| !v.is_finite()) {
+        return Err(format!("embedding entry {k} is {} (not finite)", e[k]));
+    }
+    if !e.is_empty() && e.iter().all(|&v| v == 0.0) {
+        return Err(format!(
+            "the embedding is all zeros ({} entries): give none instead",
+            e.len()
+        ));
+    }
+    Ok(())
+}
+
+/// The embedding dimension of one input, fixed by the first detection that
+/// has one: every later one must agree (boxes without any are allowed).
+#[derive(Debug, Default)]
+pub struct EmbeddingDim {
+    first: Option<(usize, String)>,
+}
+
+impl EmbeddingDim {
+    /// Checks `e`'s dimension; `here` says where it was read, for the error
+    /// when it disagrees with the first one seen.
+    pub fn check(
+        &mut self,
+        e: &[f32],
+        here: impl FnOnce() -> String,
+    ) -> std::result::Result<(), String> {
+        if e.is_empty() {
+            return Ok(());
+        }
+        match &self.first {
+            None => {
+                self.first = Some((e.len(), here()));
+                Ok(())
+            }
+            Some((d, _)) if *d == e.len() => Ok(()),
+            Some((d, at)) => Err(format!(
+                "embedding of {} entries, but {at} has {d}: one dimension per input",
+                e.len()
+            )),
+        }
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn embeddings_are_checked_and_keep_one_dimension() {
+        assert!(check_embedding(&[0.1, -2.0]).is_ok());
+        assert!(check_embedding(&[]).is_ok());
+        assert!(check_embedding(&[0.0, 0.0])
+            .unwrap_err()
+            .contains("all zeros"));
+        assert!(check_embedding(&[1.0, f32::NAN])
+            .unwrap_err()
+            .contains("entry 1"));
+        let mut dim = EmbeddingDim::default();
+        assert!(dim.check(&[], || "a".into()).is_ok());
+        assert!(dim.check(&[1.0, 2.0], || "line 3".into()).is_ok());
+        assert!(dim.check(&[3.0, 4.0], || "line 4".into()).is_ok());
+        let e = dim.check(&[1.0], || "line 5".into()).unwrap_err();
+        assert!(e.contains("line 3 has 2"), "{e}");
+    }
 
     #[test]
     fn default_options_are_valid_and_bad_ones_are_named() {

@@ -113,6 +113,7 @@ fn read_frame_file(
                         bbox,
                         score,
                         keypoints: kps,
+                        embedding: Vec::new(),
                     })
                 }
             }

@@ -1,13 +1,15 @@
 //! The native detection format: JSON lines, one per camera and frame.
 //!
 //! ```text
-//! {"frame": 12, "camera": "Cam_1", "detections": [{"box": [left, top, width, height], "score": 0.93, "keypoints": [[x, y, score], ...]}]}
+//! {"frame": 12, "camera": "Cam_1", "detections": [{"box": [left, top, width, height], "score": 0.93, "keypoints": [[x, y, score], ...], "embedding": [0.12, -0.4, ...]}]}
 //! {"frame": 12, "end": true}
 //! ```
 //!
 //! - `score` is optional (default 1.0), `keypoints` optional (default none);
 //!   a detection's keypoint count must be the same for every detection that
-//!   has keypoints. Unknown keys are rejected: this is our own format, so an
+//!   has keypoints. `embedding` is optional: the detector's appearance
+//!   vector of the box, one dimension for the whole input, finite and not
+//!   all zero. Unknown keys are rejected: this is our own format, so an
 //!   unknown key is a typo that would otherwise be silently lost.
 //! - A frame ends when a line with a later frame number arrives, at the end
 //!   of the input, or at an explicit end line `{"frame": N, "end": true}`,
@@ -31,7 +33,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-use crate::io::detections::common::{check_box, FrameStream};
+use crate::io::detections::common::{check_box, check_embedding, EmbeddingDim, FrameStream};
 use crate::io::files::{first_path, json_message, AtomicFile};
 use crate::model::camera::Camera;
 use crate::model::frame::{Detection, Frame};
@@ -54,6 +56,8 @@ struct RawDetection {
     score: Option<f64>,
     #[serde(default)]
     keypoints: Vec<[f64; 3]>,
+    #[serde(default)]
+    embedding: Vec<f32>,
 }
 
 /// Opens one native file for all cameras; the path `-` reads stdin.
@@ -103,6 +107,7 @@ pub fn frames_from_reader<R: BufRead + Send + 'static>(
         pending: None,
         last_done: None,
         keypoint_count: None,
+        embedding_dim: EmbeddingDim::default(),
         done: false,
     })
 }
@@ -124,6 +129,8 @@ struct JsonlStream<R> {
     last_done: Option<i64>,
     /// Keypoints per detection and the line that set it.
     keypoint_count: Option<(usize, usize)>,
+    /// Embedding dimension and where it was set.
+    embedding_dim: EmbeddingDim,
     done: bool,
 }
 
@@ -232,6 +239,7 @@ impl<R: BufRead> JsonlStream<R> {
             let dets = detections(
                 &self.source,
                 &mut self.keypoint_count,
+                &mut self.embedding_dim,
                 raw_dets,
                 &name,
                 line_no,
@@ -273,6 +281,7 @@ impl<R: BufRead> JsonlStream<R> {
 fn detections(
     source: &Path,
     keypoint_count: &mut Option<(usize, usize)>,
+    embedding_dim: &mut EmbeddingDim,
     raw: Vec<RawDetection>,
     camera: &str,
     line_no: usize,
@@ -314,10 +323,15 @@ fn detections(
                 Some(_) => {}
             }
         }
+        check_embedding(&d.embedding).map_err(|m| at(j, m))?;
+        embedding_dim
+            .check(&d.embedding, || format!("line {line_no}"))
+            .map_err(|m| at(j, m))?;
         out.push(Detection {
             bbox: d.bbox,
             score,
             keypoints: d.keypoints,
+            embedding: d.embedding,
         });
     }
     Ok(out)
@@ -337,6 +351,8 @@ struct OutDetection<'a> {
     score: f64,
     #[serde(skip_serializing_if = "<[_]>::is_empty")]
     keypoints: &'a [[f64; 3]],
+    #[serde(skip_serializing_if = "<[_]>::is_empty")]
+    embedding: &'a [f32],
 }
 
 /// Writes [`Frame`]s in the native format: one line per camera that is on,
@@ -391,12 +407,13 @@ impl<W: Write> JsonlWriter<W> {
         for (name, view) in self.names.iter().zip(&frame.views) {
             let Some(dets) = view else { continue };
             for (j, d) in dets.iter().enumerate() {
-                let finite =
-                    d.score.is_finite() && d.keypoints.iter().flatten().all(|v| v.is_finite());
+                let finite = d.score.is_finite()
+                    && d.keypoints.iter().flatten().all(|v| v.is_finite())
+                    && d.embedding.iter().all(|v| v.is_finite());
                 if let Err(m) = check_box(&d.bbox, "box").and(if finite {
                     Ok(())
                 } else {
-                    Err("non-finite score or keypoint".into())
+                    Err("non-finite score, keypoint or embedding".into())
                 }) {
                     return Err(Error::Internal(format!(
                         "frame {}, camera `{name}`, detection {j}: {m}",
@@ -413,6 +430,7 @@ impl<W: Write> JsonlWriter<W> {
                         bbox: &d.bbox,
                         score: d.score,
                         keypoints: &d.keypoints,
+                        embedding: &d.embedding,
                     })
                     .collect(),
             };
@@ -474,6 +492,31 @@ mod tests {
 
     const DET: &str =
         r#"[{"box": [1, 2, 3, 4], "score": 0.5, "keypoints": [[1, 2, 0.9], [3, 4, 0]]}]"#;
+
+    #[test]
+    fn embeddings_are_read_checked_and_written_back() {
+        let line = |e: &str| {
+            format!("{{\"frame\": 1, \"camera\": \"A\", \"detections\": [{{\"box\": [1, 2, 3, 4], \"embedding\": {e}}}]}}\n")
+        };
+        let f = frames(&line("[0.5, -1.25]"));
+        let d = &f[0].views[0].as_ref().unwrap()[0];
+        assert_eq!(d.embedding, vec![0.5, -1.25]);
+        assert!(error(&line("[0, 0]")).contains("all zeros"));
+        let two = format!(
+            "{}{}",
+            line("[1, 2]"),
+            line("[1, 2, 3]").replace("\"A\"", "\"B\"")
+        );
+        assert!(error(&two).contains("line 1 has 2"), "{}", error(&two));
+        // The writer keeps them.
+        let dir = crate::io::files::testutil::temp_dir("jsonl-embedding");
+        let path = dir.join("out.jsonl");
+        let mut w = JsonlWriter::create(&path, vec!["A".into(), "B".into()]).unwrap();
+        w.write_frame(&f[0]).unwrap();
+        w.finish().unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert_eq!(frames(&text)[0], f[0], "{text}");
+    }
 
     #[test]
     fn frames_are_grouped_and_cameras_off_when_absent() {

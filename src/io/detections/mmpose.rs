@@ -247,5 +247,6 @@ fn instance(
         bbox,
         score,
         keypoints: kps,
+        embedding: Vec::new(),
     }))
 }

@@ -2,6 +2,8 @@
 //! view per camera in calibration order ([`open_detections`]).
 //!
 //! - [`motchallenge`]: MOTChallenge `det.txt` boxes, one file per camera.
+//! - [`deepsort`]: deep_sort `.npy` boxes with appearance embeddings, one
+//!   file per camera.
 //! - [`openpose`]: OpenPose `*_keypoints.json`, one folder per camera.
 //! - [`alphapose`]: AlphaPose `alphapose-results.json`, one file per camera.
 //! - [`mmpose`]: MMPose / RTMPose prediction JSON, one file or folder per camera.
@@ -23,6 +25,7 @@ use crate::model::camera::Camera;
 
 pub mod alphapose;
 pub mod common;
+pub mod deepsort;
 pub mod easymocap;
 pub mod jsonl;
 pub mod mmpose;
@@ -47,6 +50,8 @@ pub enum DetectionFormat {
     MmPose,
     /// EasyMocap `annots/<camera>` folders, one per camera.
     EasyMocap,
+    /// deep_sort `.npy` boxes with appearance embeddings, one file per camera.
+    DeepSort,
 }
 
 impl DetectionFormat {
@@ -59,17 +64,19 @@ impl DetectionFormat {
             DetectionFormat::AlphaPose => "alphapose",
             DetectionFormat::MmPose => "mmpose",
             DetectionFormat::EasyMocap => "easymocap",
+            DetectionFormat::DeepSort => "deepsort",
         }
     }
 
     /// Every format, in the order they are listed to users.
-    pub const ALL: [DetectionFormat; 6] = [
+    pub const ALL: [DetectionFormat; 7] = [
         DetectionFormat::MotChallenge,
         DetectionFormat::OpenPose,
         DetectionFormat::Jsonl,
         DetectionFormat::AlphaPose,
         DetectionFormat::MmPose,
         DetectionFormat::EasyMocap,
+        DetectionFormat::DeepSort,
     ];
 }
 
@@ -131,6 +138,7 @@ pub fn open_detections(
         DetectionFormat::AlphaPose => alphapose::open(paths, cameras, opts),
         DetectionFormat::MmPose => mmpose::open(paths, cameras, opts),
         DetectionFormat::EasyMocap => easymocap::open(paths, cameras, opts),
+        DetectionFormat::DeepSort => deepsort::open(paths, cameras),
     }
 }
 

@@ -2,9 +2,11 @@
 //!
 //! Rows are `frame,id,left,top,width,height,score,...`: at least 7
 //! comma-separated columns, frame numbers 1-based (negative ones are
-//! rejected), pixels; the id and any extra columns are ignored. Rows may come
-//! in any order. All rows are kept whatever their score: filtering is the
-//! tracker's job.
+//! rejected), pixels; the id and columns 8-10 are ignored. Columns after the
+//! 10th, when a row has any, are the box's appearance embedding (the layout
+//! deep_sort's `generate_detections.py` writes, as text), with one
+//! dimension in all files of a sequence. Rows may come in any order. All
+//! rows are kept whatever their score: filtering is the tracker's job.
 //!
 //! The stream covers every frame from the smallest to the largest frame
 //! number found in any file. In this format a camera that has no row for a
@@ -15,21 +17,30 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
-use crate::io::detections::common::{check_box, check_one_path_per_camera, FrameStream};
+use crate::io::detections::common::{
+    check_box, check_embedding, check_one_path_per_camera, EmbeddingDim, FrameStream,
+};
 use crate::io::files::{first_path, read_text};
 use crate::model::camera::Camera;
 use crate::model::frame::{Detection, Frame};
 
 /// One camera's detections grouped by frame number.
-type ByFrame = BTreeMap<i64, Vec<Detection>>;
+pub(crate) type ByFrame = BTreeMap<i64, Vec<Detection>>;
 
 /// Opens one MOTChallenge file per camera (see the module documentation).
 pub fn open(paths: &[PathBuf], cameras: &[Camera]) -> Result<FrameStream> {
     check_one_path_per_camera(paths, cameras, "MOTChallenge files")?;
+    let mut dim = EmbeddingDim::default();
     let mut per_camera = Vec::with_capacity(paths.len());
     for path in paths {
-        per_camera.push(read_file(path)?);
+        per_camera.push(read_file(path, &mut dim)?);
     }
+    stream(per_camera, paths)
+}
+
+/// The frames of whole files read per camera: every frame from the first to
+/// the last number found, every camera on (see the module documentation).
+pub(crate) fn stream(mut per_camera: Vec<ByFrame>, paths: &[PathBuf]) -> Result<FrameStream> {
     let first = per_camera
         .iter()
         .filter_map(|m| m.keys().next())
@@ -61,8 +72,8 @@ pub fn open(paths: &[PathBuf], cameras: &[Camera]) -> Result<FrameStream> {
 }
 
 /// Reads one file into detections grouped by frame, keeping file order
-/// within a frame.
-fn read_file(path: &Path) -> Result<ByFrame> {
+/// within a frame; `dim` holds the sequence's embedding dimension.
+fn read_file(path: &Path, dim: &mut EmbeddingDim) -> Result<ByFrame> {
     let text = read_text(path)?;
     let mut by_frame = ByFrame::new();
     for (i, line) in text.lines().enumerate() {
@@ -71,7 +82,10 @@ fn read_file(path: &Path) -> Result<ByFrame> {
         if line.is_empty() {
             continue;
         }
-        let (frame, det) = parse_row(line).map_err(|msg| Error::input(path, Some(line_no), msg))?;
+        let at = |msg| Error::input(path, Some(line_no), msg);
+        let (frame, det) = parse_row(line).map_err(at)?;
+        dim.check(&det.embedding, || format!("{}:{line_no}", path.display()))
+            .map_err(at)?;
         by_frame.entry(frame).or_default().push(det);
     }
     Ok(by_frame)
@@ -97,21 +111,45 @@ fn parse_row(line: &str) -> std::result::Result<(i64, Detection), String> {
             continue;
         }
         let text = fields.get(k).copied().unwrap_or("");
-        let x: f64 = text.parse().map_err(|_| {
+        *slot = text.parse().map_err(|_| {
             format!(
                 "column {} `{}`: `{text}` is not a number",
                 k + 1,
                 COLUMNS[k]
             )
         })?;
-        if !x.is_finite() {
+    }
+    let embedding = fields
+        .iter()
+        .enumerate()
+        .skip(EMBEDDING_FROM)
+        .map(|(k, t)| {
+            t.parse::<f32>()
+                .map_err(|_| format!("column {} (embedding): `{t}` is not a number", k + 1))
+        })
+        .collect::<std::result::Result<Vec<f32>, String>>()?;
+    row_detection(&v, embedding)
+}
+
+/// Columns before the embedding: the 10 of MOTChallenge's `det.txt`.
+pub(crate) const EMBEDDING_FROM: usize = 10;
+
+/// The frame number and detection of one row's first 7 values
+/// `frame, id, left, top, width, height, score` (the id is ignored) and its
+/// embedding, checked as the module documentation says.
+pub(crate) fn row_detection(
+    v: &[f64; 7],
+    embedding: Vec<f32>,
+) -> std::result::Result<(i64, Detection), String> {
+    for (k, x) in v.iter().enumerate() {
+        // The id column is ignored, whatever it holds.
+        if k != 1 && !x.is_finite() {
             return Err(format!(
                 "column {} `{}` is {x} (not finite)",
                 k + 1,
                 COLUMNS[k]
             ));
         }
-        *slot = x;
     }
     // Some tools write frame numbers as `12.0`; accept any integral value.
     let frame = v[0];
@@ -125,12 +163,14 @@ fn parse_row(line: &str) -> std::result::Result<(i64, Detection), String> {
     }
     let bbox = [v[2], v[3], v[4], v[5]];
     check_box(&bbox, "box")?;
+    check_embedding(&embedding)?;
     Ok((
         frame as i64,
         Detection {
             bbox,
             score: v[6],
             keypoints: Vec::new(),
+            embedding,
         },
     ))
 }
@@ -148,6 +188,28 @@ mod tests {
         (0..n)
             .map(|i| Camera::from_projection(&format!("c{i}"), 100.0, 80.0, p).unwrap())
             .collect()
+    }
+
+    #[test]
+    fn columns_after_the_tenth_are_the_embedding() {
+        let (_, d) = parse_row("3,-1,10,20,30,80,0.9,-1,-1,-1,0.25,-0.5,1").unwrap();
+        assert_eq!(d.embedding, vec![0.25, -0.5, 1.0]);
+        let (_, d) = parse_row("3,-1,10,20,30,80,0.9,-1,-1,-1").unwrap();
+        assert!(d.embedding.is_empty());
+        assert!(parse_row("3,-1,10,20,30,80,0.9,-1,-1,-1,x")
+            .unwrap_err()
+            .contains("column 11"));
+        assert!(parse_row("3,-1,10,20,30,80,0.9,-1,-1,-1,0,0")
+            .unwrap_err()
+            .contains("all zeros"));
+        let path = crate::io::files::testutil::temp_file(
+            "det.txt",
+            "1,-1,10,20,30,80,0.9,-1,-1,-1,0.5,1\n2,-1,10,20,30,80,0.9,-1,-1,-1,0.5\n",
+        );
+        let e = read_file(&path, &mut EmbeddingDim::default())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(":2:") && e.contains("has 2"), "{e}");
     }
 
     #[test]
