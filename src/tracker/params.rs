@@ -25,8 +25,13 @@ pub struct TrackerParams {
     pub velocity_decay: f64,
     /// Acceleration std of the centre in z (m/s^2). Default 0.5.
     pub accel_z: f64,
-    /// Random-walk std of the log half-axes (1/sqrt(s)). Default 0.3, so a
-    /// fall (half-height 0.85 -> 0.4 m in a second) stays within reach.
+    /// Random-walk std of the log half-axes (1/sqrt(s)). Default 0.2: a
+    /// person's size drifts slowly, and falls and jumps go through the
+    /// shape-change mode (`shape_jump_std`). A looser shape lets a box in one
+    /// camera trade depth for size; chosen by leave-one-out over CMC1/CMC2
+    /// with FairMOT and Faster R-CNN boxes (0.2 in every fold; 0.3 lost
+    /// CMC2-FairMOT identities when 6 % of its boxes were dropped: IDF1 55
+    /// vs 80), see docs/frcnn_diagnosis.md.
     pub shape_noise: f64,
     /// Std (m) of the "feet on the floor" pseudo-measurement that ties the
     /// centre height to the half-height each frame; 0 switches it off.
@@ -160,7 +165,7 @@ impl Default for TrackerParams {
             accel_xy: 2.4,
             velocity_decay: 1.0,
             accel_z: 0.5,
-            shape_noise: 0.3,
+            shape_noise: 0.2,
             floor_std: 0.0,
             accel_keypoint: 20.0,
             box_std: [0.06, 0.03, 0.13, 0.06],

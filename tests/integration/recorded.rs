@@ -21,7 +21,8 @@ use track::app::pipeline::{self, RunOptions};
 use super::paths;
 
 /// (config, people in the sequence, most identities accepted). CMC1 and
-/// CMC2 started 3 and 10, CMC3-5 17, 4 and 12 when the limits were set.
+/// CMC2 started 3 and 10, CMC3-5 17, 4 and 12 when the limits were set
+/// (16, 4 and 13 with `shape_noise` 0.2).
 const SEQUENCES: [(&str, usize, usize); 5] = [
     ("cmc1", 3, 3),
     ("cmc2", 10, 12),
