@@ -18,9 +18,26 @@ use super::paths::{root, shared};
 
 /// Runs `configs/<name>.toml` with outputs in a fresh temp folder.
 fn run(name: &str) -> (RunSummary, PathBuf) {
-    let dir = std::env::temp_dir().join(format!("track-regression-{name}-{}", std::process::id()));
+    run_with(name, None)
+}
+
+/// Like [`run`], with the detection files swapped for `detections` (one per
+/// camera) when given: the same config and parameters on another detector.
+fn run_with(name: &str, detections: Option<Vec<PathBuf>>) -> (RunSummary, PathBuf) {
+    let tag = if detections.is_some() {
+        "swapped"
+    } else {
+        "own"
+    };
+    let dir = std::env::temp_dir().join(format!(
+        "track-regression-{name}-{tag}-{}",
+        std::process::id()
+    ));
     std::fs::create_dir_all(&dir).unwrap();
     let mut cfg = Config::load(&root().join(format!("configs/{name}.toml"))).unwrap();
+    if let Some(paths) = detections {
+        cfg.detections.paths = paths;
+    }
     cfg.output.tracks = Some(dir.join("tracks.csv"));
     if cfg.output.poses.is_some() {
         cfg.output.poses = Some(dir.join("poses.csv"));
@@ -40,6 +57,40 @@ fn mot_scores(seq: &str, name: &str, test: &str) -> Option<mot::MotScores> {
     eprintln!("{seq}:\n{}", mot::format_table(&scores));
     std::fs::remove_dir_all(dir).ok();
     Some(scores)
+}
+
+/// CMC1-2 with the dataset's Faster R-CNN boxes instead of FairMOT's, the
+/// committed config otherwise (issue 12: one set of parameters for any
+/// detector). Measured 96.34 / 98.20 (CMC1) and 76.54 / 47.23 (CMC2, GIoU;
+/// 84.34 / 59.03 ground) with `shape_noise` 0.2; the floors sit a point or
+/// two below, so a change that loses identities on the second detector
+/// fails here even while FairMOT holds.
+#[test]
+fn faster_rcnn_boxes_keep_their_accuracy() {
+    let test = "faster_rcnn_boxes_keep_their_accuracy";
+    for (seq, name, mota, idf1) in [("CMC1", "cmc1", 95.0, 97.0), ("CMC2", "cmc2", 74.0, 45.0)] {
+        let Some(frcnn) = shared(&format!("data/cmc/{seq}/det_frcnn"), test) else {
+            return;
+        };
+        let Some(gt) = shared(&format!("data/cmc/{seq}/gt_world.txt"), test) else {
+            return;
+        };
+        let paths = (1..=4)
+            .map(|k| frcnn.join(format!("Cam_{k}.txt")))
+            .collect();
+        let (_, dir) = run_with(name, Some(paths));
+        let gt = mot::read_boxes(&gt).unwrap();
+        let est = mot::read_boxes(&dir.join("tracks.csv")).unwrap();
+        let s = mot::evaluate(&gt, &est, mot::Distance::Giou, 0.5);
+        eprintln!("{seq} Faster R-CNN:\n{}", mot::format_table(&s));
+        std::fs::remove_dir_all(dir).ok();
+        assert!(
+            s.mota >= mota && s.idf1 >= idf1,
+            "{seq} Faster R-CNN: MOTA {} IDF1 {}",
+            s.mota,
+            s.idf1
+        );
+    }
 }
 
 #[test]
