@@ -644,23 +644,7 @@ fn stream_reports_bad_input_after_the_good_frames() {
 /// Shelf-15 ground truth of one actor in `frames` frames, and the same
 /// poses as estimates shifted by `dx` metres.
 fn shelf_pair(dir: &Path, frames: i64, dx: f64) -> (PathBuf, PathBuf) {
-    let names = [
-        "right_ankle",
-        "right_knee",
-        "right_hip",
-        "left_hip",
-        "left_knee",
-        "left_ankle",
-        "right_wrist",
-        "right_elbow",
-        "right_shoulder",
-        "left_shoulder",
-        "left_elbow",
-        "left_wrist",
-        "neck",
-        "head_top",
-        "pelvis",
-    ];
+    let names = track::eval::pose::SHELF_JOINTS;
     let mut gt = String::from("frame,actor,joint,name,x,y,z\n");
     let mut est = String::from("frame,id,joint,x,y,z\n");
     for f in 1..=frames {
