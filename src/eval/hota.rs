@@ -17,7 +17,7 @@
 //! whose matches are all poor reads a higher LocA than its matches have.
 //! Scores that other tools report must compare one to one.
 
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 
 use super::mot::{BoxRow, Distance};
 use crate::numeric::lap::Solver;
@@ -46,13 +46,15 @@ pub struct Hota {
     /// Association accuracy: mean over true positives of their pair's
     /// `TPA / (TPA + FNA + FPA)`.
     pub ass_a: f64,
-    /// Localisation accuracy: mean similarity of the true positives (over the
-    /// `alpha`s with at least one; NaN if none has).
+    /// Localisation accuracy: the mean over the `alpha`s of the true
+    /// positives' mean similarity, 1 at an `alpha` without any (TrackEval's).
     pub loc_a: f64,
 }
 
-/// Per-pair counters, keyed by `(gt index, est index)`.
-type PairMap<T> = HashMap<(usize, usize), T>;
+/// Per-pair counters, keyed by `(gt index, est index)`, in key order: sums
+/// over them must not depend on a hash seed, or the same run would score
+/// differently in the last digit from one process to the next.
+type PairMap<T> = BTreeMap<(usize, usize), T>;
 
 /// HOTA of a sequence given frame by frame: `gt[k]` and `est[k]` are the rows
 /// of the `k`-th frame. Returns NaNs when there are no rows at all.
@@ -78,7 +80,7 @@ pub(crate) fn hota(
 
     // Pass 1: the soft overlap of every id pair, each frame's similarity
     // normalised by the row and column sums ("potential matches").
-    let mut potential: PairMap<f64> = HashMap::new();
+    let mut potential: PairMap<f64> = BTreeMap::new();
     for (g, e) in frames() {
         similarities(g, e, distance, threshold, &mut sim);
         let m = e.len();
@@ -110,7 +112,7 @@ pub(crate) fn hota(
     // then the true positives at each alpha.
     let mut tp = [0usize; ALPHAS];
     let mut loc = [0.0f64; ALPHAS];
-    let mut matches: PairMap<[usize; ALPHAS]> = HashMap::new();
+    let mut matches: PairMap<[usize; ALPHAS]> = BTreeMap::new();
     let mut solver = Solver::new();
     let mut cost = Vec::new();
     for (g, e) in frames() {
