@@ -77,33 +77,100 @@ impl Error {
     pub fn exit_code(&self) -> i32 {
         match self {
             Error::Input { .. } | Error::Config { .. } => 2,
-            // A file that does not exist is the user's input too.
-            Error::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => 2,
+            // A file that does not exist, a folder where a file belongs (or
+            // the other way round), a symbolic-link loop or a name too long:
+            // the user's input too.
+            Error::Io { source, .. } if is_bad_path(source) => 2,
             Error::Io { .. } | Error::Internal(_) => 1,
         }
     }
 }
 
+/// Whether an I/O error says the path itself is wrong (the user's input)
+/// rather than the machine failing.
+fn is_bad_path(e: &std::io::Error) -> bool {
+    use std::io::ErrorKind as K;
+    if matches!(
+        e.kind(),
+        K::NotFound | K::IsADirectory | K::NotADirectory | K::InvalidFilename
+    ) {
+        return true;
+    }
+    // ELOOP (too many symbolic links) and ENAMETOOLONG have no stable kind.
+    #[cfg(target_os = "linux")]
+    const CODES: [i32; 2] = [40, 36];
+    #[cfg(target_os = "macos")]
+    const CODES: [i32; 2] = [62, 63];
+    #[cfg(not(any(target_os = "linux", target_os = "macos")))]
+    const CODES: [i32; 0] = [];
+    e.raw_os_error().is_some_and(|c| CODES.contains(&c))
+}
+
 impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        // Everything printed is one line of bounded length: a user's value
+        // (a camera name, a field) is echoed through `printable`, so a
+        // megabyte or a control byte in the input cannot flood or garble the
+        // terminal.
+        let path = |p: &Path| printable(&p.display().to_string(), MAX_ECHO);
+        let text = |m: &str| printable(m, MAX_MESSAGE);
         match self {
             Error::Input {
-                path,
+                path: p,
                 line: Some(line),
                 message,
-            } => write!(f, "{}:{}: {}", path.display(), line, message),
+            } => write!(f, "{}:{}: {}", path(p), line, text(message)),
             Error::Input {
-                path,
+                path: p,
                 line: None,
                 message,
-            } => write!(f, "{}: {}", path.display(), message),
-            Error::Config { path, key, message } => {
-                write!(f, "{}: key `{}`: {}", path.display(), key, message)
+            } => write!(f, "{}: {}", path(p), text(message)),
+            Error::Config {
+                path: p,
+                key,
+                message,
+            } => {
+                write!(
+                    f,
+                    "{}: key `{}`: {}",
+                    path(p),
+                    printable(key, MAX_ECHO),
+                    text(message)
+                )
             }
-            Error::Io { path, source } => write!(f, "{}: {}", path.display(), source),
-            Error::Internal(message) => write!(f, "internal error: {}", message),
+            Error::Io { path: p, source } => {
+                write!(f, "{}: {}", path(p), text(&source.to_string()))
+            }
+            Error::Internal(message) => write!(f, "internal error: {}", text(message)),
         }
     }
+}
+
+/// Longest echo of one user value (a path, a key, a name) in a message.
+pub const MAX_ECHO: usize = 200;
+
+/// Longest message text of an [`Error`].
+pub const MAX_MESSAGE: usize = 400;
+
+/// `text` as one printable line of at most `max` characters (plus a note of
+/// what was cut): control characters, including newlines, are escaped as
+/// `\n`, `\t`, `\u{1b}`. Every message that echoes the user's input goes
+/// through here (the [`Error`] display does it for all errors).
+pub fn printable(text: &str, max: usize) -> String {
+    let mut out = String::with_capacity(text.len().min(max) + 16);
+    for (shown, (i, c)) in text.char_indices().enumerate() {
+        if shown >= max {
+            let rest = text.len() - i;
+            out.push_str(&format!("... ({rest} more bytes)"));
+            return out;
+        }
+        if c.is_control() || c == '\u{feff}' {
+            out.extend(c.escape_default());
+        } else {
+            out.push(c);
+        }
+    }
+    out
 }
 
 impl std::error::Error for Error {
@@ -112,5 +179,29 @@ impl std::error::Error for Error {
             Error::Io { source, .. } => Some(source),
             _ => None,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn printable_escapes_control_bytes_and_cuts_long_text() {
+        assert_eq!(printable("a\nb\u{1b}[31m\t", 50), "a\\nb\\u{1b}[31m\\t");
+        let long = "x".repeat(1_000_000);
+        let p = printable(&long, 200);
+        assert!(p.len() < 240, "{}", p.len());
+        assert!(p.ends_with("(999800 more bytes)"), "{p}");
+        // Cuts at a character, never inside one.
+        assert_eq!(printable("ééé", 2), "éé... (2 more bytes)");
+    }
+
+    #[test]
+    fn errors_print_one_bounded_line() {
+        let name = format!("cam{}\n\u{7}", "y".repeat(1 << 20));
+        let e = Error::input(&name, Some(3), format!("no camera named `{name}`"));
+        let text = e.to_string();
+        assert!(text.len() < 1000 && !text.contains('\n') && !text.contains('\u{7}'));
     }
 }

@@ -9,6 +9,7 @@ use cli::commands;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
+    remove_temporaries_on_signal();
     let cli = Cli::parse();
     match dispatch(cli) {
         Ok(()) => ExitCode::SUCCESS,
@@ -17,6 +18,23 @@ fn main() -> ExitCode {
             ExitCode::from(e.exit_code() as u8)
         }
     }
+}
+
+/// On SIGINT, SIGTERM or SIGHUP: remove every temporary file and folder not
+/// committed yet (an interrupted run leaves nothing behind and replaces
+/// nothing), then exit with 128 + the signal's number, as the shell would.
+fn remove_temporaries_on_signal() {
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
+    let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP]) else {
+        return;
+    };
+    std::thread::spawn(move || {
+        if let Some(signal) = signals.forever().next() {
+            track::io::files::remove_temporaries();
+            eprintln!("track: interrupted; uncommitted temporary files removed");
+            std::process::exit(128 + signal);
+        }
+    });
 }
 
 fn dispatch(cli: Cli) -> track::Result<()> {

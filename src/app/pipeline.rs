@@ -6,6 +6,7 @@ use crate::app::progress::{known_length, Progress};
 use crate::app::source;
 use crate::error::{Error, Result};
 use crate::io;
+use crate::io::files::OutputKind;
 use crate::model::camera::Camera;
 use crate::model::frame::{Frame, TrackEstimate};
 use crate::tracker::Stats;
@@ -81,6 +82,7 @@ fn track_frames_here(
     mut each: impl FnMut(i64, &[TrackEstimate]),
 ) -> Result<RunSummary> {
     let start = Instant::now();
+    source::check_outputs(cfg, &[])?;
     let schedule = source::camera_off_schedule(cfg, &cameras)?;
     let expected = cfg.detections.keypoints.count();
     let (mut tracks_out, mut poses_out) = io::create_writers(
@@ -92,25 +94,89 @@ fn track_frames_here(
     let mut progress = Progress::new(opts.progress, known_length(&frames));
     let mut ids = BTreeSet::new();
     let (mut rows, mut busy) = (0usize, Duration::ZERO);
+    let gaps = source::gaps_are_empty(cfg);
+    let cameras = tracker.cameras().len();
+    // Frames of a gap that were not stepped: the tracker was idle, so they
+    // would have changed nothing.
+    let mut skipped = 0usize;
+    let mut last: Option<i64> = None;
+    let mut read = 0usize;
     for frame in frames {
-        let mut frame = frame?;
-        source::prepare(&mut frame, tracker.cameras(), expected, &schedule, input)?;
-        let t0 = Instant::now();
-        let estimates = tracker.step(&frame);
-        busy += t0.elapsed();
-        rows += estimates.len();
-        ids.extend(estimates.iter().map(|e| e.id));
-        if let Some(w) = tracks_out.as_mut() {
-            w.write_frame(frame.number, &estimates)?;
+        let frame = frame?;
+        read += 1;
+        // A missing frame number is a frame in which every camera saw
+        // nobody: step through it while some track can still change, then
+        // jump (an idle tracker stays idle on an empty frame), so the work
+        // never grows with the length of a gap.
+        let mut n = last.and_then(|l| l.checked_add(1)).filter(|_| gaps);
+        let mut stepped = 0usize;
+        while let Some(number) = n.filter(|&k| k < frame.number) {
+            // Tracks age on every empty frame with a camera on, so this
+            // ends within `max_misses` steps, unless every camera is off
+            // through the gap: bounded all the same.
+            if stepped >= MAX_GAP_STEPS {
+                return Err(Error::input(
+                    input,
+                    None,
+                    format!(
+                        "frames {} to {}: more than {MAX_GAP_STEPS} frames without detections while tracks are alive (every camera off?): shorten the gap or the [[camera_off]] ranges",
+                        last.unwrap_or(number),
+                        frame.number
+                    ),
+                ));
+            }
+            stepped += 1;
+            if tracker.tracks().is_empty() {
+                let to = frame.number - 1;
+                for w in [tracks_out.as_mut(), poses_out.as_mut()]
+                    .into_iter()
+                    .flatten()
+                {
+                    w.skip_empty(number, to)?;
+                }
+                skipped =
+                    skipped.saturating_add(usize::try_from(to - number + 1).unwrap_or(usize::MAX));
+                break;
+            }
+            let empty = Frame {
+                number,
+                views: vec![Some(Vec::new()); cameras],
+            };
+            let (r, b) = step_one(
+                empty,
+                &mut tracker,
+                &mut tracks_out,
+                &mut poses_out,
+                expected,
+                &schedule,
+                input,
+                &mut each,
+            )?;
+            rows += r.0;
+            ids.extend(r.1);
+            busy += b;
+            n = number.checked_add(1);
         }
-        if let Some(w) = poses_out.as_mut() {
-            w.write_frame(frame.number, &estimates)?;
-        }
-        each(frame.number, &estimates);
-        progress.tick(tracker.stats().frames);
+        last = Some(frame.number);
+        let (r, b) = step_one(
+            frame,
+            &mut tracker,
+            &mut tracks_out,
+            &mut poses_out,
+            expected,
+            &schedule,
+            input,
+            &mut each,
+        )?;
+        rows += r.0;
+        ids.extend(r.1);
+        busy += b;
+        // The progress counts the frames of the stream (its known length).
+        progress.tick(read);
     }
     progress.finish();
-    let stats = tracker.stats().clone();
+    let mut stats = tracker.stats().clone();
+    stats.frames += skipped;
     if stats.frames == 0 {
         return Err(Error::input(input, None, "the sequence has no frames"));
     }
@@ -141,16 +207,85 @@ fn track_frames_here(
     })
 }
 
+/// Most empty frames of one gap the tracker steps through (it steps only
+/// while some track is alive; see [`track_frames`]).
+pub const MAX_GAP_STEPS: usize = 10_000_000;
+
+/// The rows and ids one step wrote.
+type Written = (usize, Vec<u64>);
+
+/// Prepares one frame, steps the tracker and writes its estimates; returns
+/// what was written and the time the step took.
+#[allow(clippy::too_many_arguments)]
+fn step_one(
+    mut frame: Frame,
+    tracker: &mut crate::tracker::Tracker,
+    tracks_out: &mut Option<io::output::BoxedWriter>,
+    poses_out: &mut Option<io::output::BoxedWriter>,
+    expected: Option<usize>,
+    schedule: &[(usize, i64, i64)],
+    input: &Path,
+    each: &mut impl FnMut(i64, &[TrackEstimate]),
+) -> Result<(Written, Duration)> {
+    source::prepare(&mut frame, tracker.cameras(), expected, schedule, input)?;
+    let t0 = Instant::now();
+    let estimates = tracker.step(&frame);
+    let busy = t0.elapsed();
+    if let Some(w) = tracks_out.as_mut() {
+        w.write_frame(frame.number, &estimates)?;
+    }
+    if let Some(w) = poses_out.as_mut() {
+        w.write_frame(frame.number, &estimates)?;
+    }
+    each(frame.number, &estimates);
+    let ids = estimates.iter().map(|e| e.id).collect();
+    Ok(((estimates.len(), ids), busy))
+}
+
+/// Most frames `convert` writes for one gap of MOTChallenge input (a native
+/// JSON Lines file needs a line for each frame in which nobody was seen).
+pub const MAX_CONVERTED_GAP: i64 = 1_000_000;
+
 /// Converts the detections of `cfg` (any format, or the simulated ones) to
 /// native JSON Lines at `out`, written atomically. Returns the number of
 /// frames.
 pub fn convert(cfg: &Config, out: &Path) -> Result<usize> {
+    // Only `out` is written here, not the config's `[output]` files.
+    let mut only_inputs = cfg.clone();
+    only_inputs.output = Default::default();
+    source::check_outputs(&only_inputs, &[("converted", out, OutputKind::File)])?;
     let (cameras, frames) = source::open(cfg)?;
     let names = cameras.iter().map(|c| c.name.clone()).collect();
+    let cameras = cameras.len();
     let mut writer = io::JsonlWriter::create(out, names)?;
+    let gaps = source::gaps_are_empty(cfg);
     let mut n = 0;
+    let mut last: Option<i64> = None;
     for frame in frames {
-        writer.write_frame(&frame?)?;
+        let frame = frame?;
+        if let Some(l) = last.filter(|_| gaps) {
+            let missing = frame.number.saturating_sub(l).saturating_sub(1);
+            if missing > MAX_CONVERTED_GAP {
+                return Err(Error::input(
+                    source::name(cfg),
+                    None,
+                    format!(
+                        "frames {} to {} have no detections: JSON Lines would need a line for each of these {missing} frames (at most {MAX_CONVERTED_GAP} in a row); renumber the frames",
+                        l + 1,
+                        frame.number - 1
+                    ),
+                ));
+            }
+            for number in l + 1..frame.number {
+                writer.write_frame(&Frame {
+                    number,
+                    views: vec![Some(Vec::new()); cameras],
+                })?;
+                n += 1;
+            }
+        }
+        last = Some(frame.number);
+        writer.write_frame(&frame)?;
         n += 1;
     }
     writer.finish()?;

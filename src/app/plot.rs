@@ -19,6 +19,7 @@ use plotters::prelude::*;
 use crate::error::{Error, Result};
 use crate::eval::mot::{self, BoxRow};
 use crate::eval::pose::PoseRow;
+use crate::io::files::{check_outputs, OutputKind};
 use crate::io::AtomicFile;
 use crate::model::camera::Camera;
 use crate::model::skeleton::Skeleton;
@@ -58,14 +59,43 @@ pub struct PlotInput {
 /// returns the files written: `birds_eye.svg`, then `ospa.svg` and
 /// `skeleton_<frame>.svg` when asked for.
 pub fn run(input: &PlotInput, out: &Path) -> Result<Vec<PathBuf>> {
+    run_checked(input, out, &[])
+}
+
+/// [`run`], with the files the pictures were read from (`(role, path)`):
+/// every picture is drawn first, then the output policy is checked (no
+/// picture may replace one of `inputs`), and only then is anything written,
+/// so a failing plot leaves no file behind.
+pub fn run_checked(
+    input: &PlotInput,
+    out: &Path,
+    inputs: &[(&str, &Path)],
+) -> Result<Vec<PathBuf>> {
+    let pictures = render(input)?;
+    let paths: Vec<PathBuf> = pictures.iter().map(|(name, _)| out.join(name)).collect();
+    let outputs: Vec<(&str, &Path, OutputKind)> = paths
+        .iter()
+        .map(|p| ("picture", p.as_path(), OutputKind::File))
+        .collect();
+    check_outputs(inputs, &outputs)?;
+    let mut files = Vec::with_capacity(pictures.len());
+    for ((_, svg), path) in pictures.iter().zip(&paths) {
+        let mut file = AtomicFile::create(path)?;
+        file.write_all(svg.as_bytes())
+            .map_err(|e| Error::io(path, e))?;
+        files.push(file);
+    }
+    for file in files {
+        file.commit()?;
+    }
+    Ok(paths)
+}
+
+/// Every picture of `input` as `(file name, SVG text)`.
+fn render(input: &PlotInput) -> Result<Vec<(String, String)>> {
     let mut written = Vec::new();
     let mut save = |name: String, svg: String| -> Result<()> {
-        let path = out.join(name);
-        let mut file = AtomicFile::create(&path)?;
-        file.write_all(svg.as_bytes())
-            .map_err(|e| Error::io(&path, e))?;
-        file.commit()?;
-        written.push(path);
+        written.push((name, svg));
         Ok(())
     };
     save(

@@ -15,6 +15,7 @@ use std::path::Path;
 
 use crate::app::config::{Config, KeypointSpec, SimulationConfig};
 use crate::error::{Error, Result};
+use crate::io::files::OutputKind;
 use crate::io::{self, DetectionFormat, FrameStream, ReadOptions};
 use crate::model::camera::Camera;
 use crate::model::frame::Frame;
@@ -22,7 +23,8 @@ use crate::model::skeleton::Skeleton;
 use crate::sim::{self, SimConfig};
 
 /// The cameras and frames of `cfg`: its detection files, or the simulated
-/// scene of its `[simulation]` section.
+/// scene of its `[simulation]` section. Frames in which no camera saw anybody
+/// may be missing where [`gaps_are_empty`] says so.
 pub fn open(cfg: &Config) -> Result<(Vec<Camera>, FrameStream)> {
     if cfg.simulation.is_some() {
         let (cameras, frames) = simulated_frames(cfg)?;
@@ -30,8 +32,52 @@ pub fn open(cfg: &Config) -> Result<(Vec<Camera>, FrameStream)> {
     }
     let cameras = cfg.cameras.load(&cfg.source)?;
     let format = detection_format(cfg)?;
-    let frames = io::open_detections(format, &cfg.detections.paths, &cameras, &read_options(cfg))?;
+    let frames =
+        io::detections::open_sparse(format, &cfg.detections.paths, &cameras, &read_options(cfg))?;
     Ok((cameras, frames))
+}
+
+/// Whether the stream of [`open`] may leave out frame numbers in which every
+/// camera saw nobody (MOTChallenge input): its consumer fills them in as far
+/// as it must ([`crate::io::DetectionFormat::gaps_are_empty`]).
+pub fn gaps_are_empty(cfg: &Config) -> bool {
+    cfg.simulation.is_none() && detection_format(cfg).is_ok_and(DetectionFormat::gaps_are_empty)
+}
+
+/// The files and folders `cfg` reads, as `(role, path)`: the config itself,
+/// the calibration and every detection path (none of them may be written).
+pub fn inputs(cfg: &Config) -> Vec<(&'static str, &Path)> {
+    let mut v: Vec<(&'static str, &Path)> = vec![
+        ("config", cfg.source.as_path()),
+        ("calibration", cfg.cameras.file.as_path()),
+    ];
+    v.extend(
+        cfg.detections
+            .paths
+            .iter()
+            .map(|p| ("detection input", p.as_path())),
+    );
+    v
+}
+
+/// Checks the `[output]` paths of `cfg` (plus `extra` outputs) against the
+/// output policy ([`crate::io::files::check_outputs`]) before anything is
+/// written.
+pub fn check_outputs(cfg: &Config, extra: &[(&str, &Path, OutputKind)]) -> Result<()> {
+    let mut outs: Vec<(&str, &Path, OutputKind)> = Vec::new();
+    if let Some(t) = &cfg.output.tracks {
+        outs.push(("tracks", t, OutputKind::File));
+    }
+    if let Some(p) = &cfg.output.poses {
+        let kind = if cfg.output.format == io::OutputFormat::EasyMocap {
+            OutputKind::Folder
+        } else {
+            OutputKind::File
+        };
+        outs.push(("poses", p, kind));
+    }
+    outs.extend_from_slice(extra);
+    io::files::check_outputs(&inputs(cfg), &outs)
 }
 
 /// The path that names the input in errors about the sequence as a whole:

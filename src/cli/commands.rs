@@ -100,6 +100,20 @@ fn report_demo(path: &Path, s: &DemoSummary, as_json: bool, quiet: bool) -> Resu
 pub fn simulate(args: &SimulateArgs) -> Result<()> {
     let flag = |key: &str, msg: String| Error::config("<command line>", key, msg);
     let area = parse_area(&args.area).map_err(|m| flag("--area", m))?;
+    let spec = SimulationConfig {
+        people: args.people,
+        frames: args.frames,
+        seed: args.seed,
+        ring: args.ring,
+        area: area.clone(),
+        keypoints: args.keypoints.name().into(),
+        miss: args.miss,
+        false_positives: args.false_positives,
+        box_noise: args.box_noise,
+        keypoint_noise: args.keypoint_noise,
+    };
+    spec.validate()
+        .map_err(|(k, m)| flag(&format!("--{}", k.replace('_', "-")), m))?;
     let cameras: Vec<Camera> = match (&args.cameras, args.ring) {
         (Some(file), _) => track::io::load_cameras(file)?,
         (None, Some(n)) => {
@@ -116,20 +130,6 @@ pub fn simulate(args: &SimulateArgs) -> Result<()> {
         }
         (None, None) => return Err(flag("--cameras", "give --cameras FILE or --ring N".into())),
     };
-    let spec = SimulationConfig {
-        people: args.people,
-        frames: args.frames,
-        seed: args.seed,
-        ring: args.ring,
-        area,
-        keypoints: args.keypoints.name().into(),
-        miss: args.miss,
-        false_positives: args.false_positives,
-        box_noise: args.box_noise,
-        keypoint_noise: args.keypoint_noise,
-    };
-    spec.validate()
-        .map_err(|(k, m)| flag(&format!("--{}", k.replace('_', "-")), m))?;
     if !(args.fps.is_finite() && args.fps > 0.0) {
         return Err(flag("--fps", format!("must be positive, got {}", args.fps)));
     }
@@ -138,7 +138,18 @@ pub fn simulate(args: &SimulateArgs) -> Result<()> {
         cfg.camera_off
             .push(parse_camera_off(text, &cameras).map_err(|m| flag("--camera-off", m))?);
     }
-    sim::write_dataset(&cameras, &cfg, &args.out)?;
+    let inputs: Vec<(&str, &Path)> = args
+        .cameras
+        .iter()
+        .map(|c| ("calibration", c.as_path()))
+        .collect();
+    track::io::files::check_outputs(
+        &inputs,
+        &[("dataset", &args.out, track::io::files::OutputKind::Folder)],
+    )?;
+    // The dataset folder is written whole, beside its target, and replaces
+    // only a folder of ours.
+    track::io::files::write_folder(&args.out, |dir| sim::write_dataset(&cameras, &cfg, dir))?;
     eprintln!(
         "{}: {} frames of {} people in {} cameras; run it with `track --config {}`",
         args.out.display(),
@@ -360,7 +371,17 @@ pub fn plot(args: &PlotArgs) -> Result<()> {
         ospa: args.ospa,
         ospa_window: args.window,
     };
-    for path in track::app::plot::run(&input, &args.out)? {
+    let mut inputs: Vec<(&str, &Path)> = vec![
+        ("tracks input", &args.tracks),
+        ("calibration", &args.cameras),
+    ];
+    if let Some(gt) = &args.gt {
+        inputs.push(("ground truth", gt));
+    }
+    if let Some(p) = &args.poses {
+        inputs.push(("poses input", p));
+    }
+    for path in track::app::plot::run_checked(&input, &args.out, &inputs)? {
         eprintln!("{}", path.display());
     }
     Ok(())

@@ -497,6 +497,15 @@ fn mot_and_easymocap_exports() {
     let kp_dir = dir.join("keypoints3d");
     std::fs::create_dir_all(&kp_dir).unwrap();
     std::fs::write(kp_dir.join("stale.json"), "old").unwrap();
+    // A folder this tool did not write is never replaced ...
+    let refused = io::create_writers(
+        io::OutputFormat::EasyMocap,
+        Some(&dir.join("tracks.csv")),
+        Some(&kp_dir),
+    );
+    assert_eq!(refused.err().map(|e| e.exit_code()), Some(2));
+    // ... one of an earlier run (its marker) is, as a whole.
+    std::fs::write(kp_dir.join(track::io::files::OUTPUT_MARKER), "").unwrap();
     let (w1, w2) = io::create_writers(
         io::OutputFormat::EasyMocap,
         Some(&dir.join("tracks.csv")),

@@ -75,6 +75,9 @@ pub fn open(paths: &[PathBuf], cameras: &[Camera]) -> Result<FrameStream> {
             cameras,
         ));
     }
+    if path.is_dir() {
+        return Err(Error::input(path, None, "is a folder; expected a file"));
+    }
     let file = File::open(path).map_err(|e| Error::io(path, e))?;
     Ok(frames_from_reader(BufReader::new(file), path, cameras))
 }
@@ -178,6 +181,11 @@ impl<R: BufRead> JsonlStream<R> {
             let line_no = self.line_no;
             let at = |msg: String| Error::input(&self.source, Some(line_no), msg);
             let text = std::str::from_utf8(&self.buf).map_err(|_| at("not UTF-8 text".into()))?;
+            // A byte-order mark may open the file.
+            let text = match line_no {
+                1 => text.strip_prefix(crate::io::files::BOM).unwrap_or(text),
+                _ => text,
+            };
             let text = text.trim();
             if text.is_empty() {
                 continue;

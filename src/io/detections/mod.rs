@@ -114,6 +114,19 @@ pub fn open_detections(
     cameras: &[Camera],
     opts: &ReadOptions,
 ) -> Result<FrameStream> {
+    check_open(paths, cameras, opts)?;
+    match format {
+        DetectionFormat::MotChallenge => motchallenge::open(paths, cameras),
+        DetectionFormat::OpenPose => openpose::open(paths, cameras, opts),
+        DetectionFormat::Jsonl => jsonl::open(paths, cameras),
+        DetectionFormat::AlphaPose => alphapose::open(paths, cameras, opts),
+        DetectionFormat::MmPose => mmpose::open(paths, cameras, opts),
+        DetectionFormat::EasyMocap => easymocap::open(paths, cameras, opts),
+    }
+}
+
+/// The checks every reader needs: valid options, some cameras.
+fn check_open(paths: &[PathBuf], cameras: &[Camera], opts: &ReadOptions) -> Result<()> {
     if let Err((key, message)) = opts.validate() {
         return Err(Error::config("<read options>", key, message));
     }
@@ -124,13 +137,35 @@ pub fn open_detections(
             "no cameras given: detections need a calibration",
         ));
     }
+    Ok(())
+}
+
+/// Like [`open_detections`], but where
+/// [`DetectionFormat::gaps_are_empty`] the stream may skip frame numbers in
+/// which no camera has a detection; the consumer fills them in as far as it
+/// needs to ([`open_detections`] fills them all).
+pub fn open_sparse(
+    format: DetectionFormat,
+    paths: &[PathBuf],
+    cameras: &[Camera],
+    opts: &ReadOptions,
+) -> Result<FrameStream> {
     match format {
-        DetectionFormat::MotChallenge => motchallenge::open(paths, cameras),
-        DetectionFormat::OpenPose => openpose::open(paths, cameras, opts),
-        DetectionFormat::Jsonl => jsonl::open(paths, cameras),
-        DetectionFormat::AlphaPose => alphapose::open(paths, cameras, opts),
-        DetectionFormat::MmPose => mmpose::open(paths, cameras, opts),
-        DetectionFormat::EasyMocap => easymocap::open(paths, cameras, opts),
+        DetectionFormat::MotChallenge => {
+            check_open(paths, cameras, opts)?;
+            motchallenge::open_sparse(paths, cameras)
+        }
+        _ => open_detections(format, paths, cameras, opts),
+    }
+}
+
+impl DetectionFormat {
+    /// Whether a frame number this format does not list is a frame in which
+    /// every camera saw nobody (MOTChallenge), so that a stream of
+    /// [`open_sparse`] may leave it out; other formats list every frame
+    /// they have.
+    pub fn gaps_are_empty(self) -> bool {
+        self == DetectionFormat::MotChallenge
     }
 }
 

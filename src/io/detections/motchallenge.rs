@@ -6,30 +6,33 @@
 //! in any order. All rows are kept whatever their score: filtering is the
 //! tracker's job.
 //!
-//! The stream covers every frame from the smallest to the largest frame
-//! number found in any file. In this format a camera that has no row for a
-//! frame saw nobody, so every view is `Some`. Files are read whole up front:
-//! they hold at most a few thousand rows.
+//! The stream of [`open`] covers every frame from the smallest to the largest
+//! frame number found in any file. In this format a camera that has no row
+//! for a frame saw nobody, so every view is `Some`. [`open_sparse`] gives
+//! only the frames that have a row in some file: a frame number missing
+//! between two of them is a frame in which every camera saw nobody, which a
+//! consumer can fill in as far as it needs (the batch pipeline stops once the
+//! tracker is idle, so a gap of 10^15 frames costs nothing). Files are read
+//! whole up front: they hold at most a few thousand rows.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
-use crate::io::detections::common::{check_box, check_one_path_per_camera, FrameStream};
+use crate::io::detections::common::{
+    check_box, check_one_path_per_camera, grouped_stream, FrameStream,
+};
 use crate::io::files::{first_path, read_text};
 use crate::model::camera::Camera;
-use crate::model::frame::{Detection, Frame};
+use crate::model::frame::Detection;
 
 /// One camera's detections grouped by frame number.
 type ByFrame = BTreeMap<i64, Vec<Detection>>;
 
-/// Opens one MOTChallenge file per camera (see the module documentation).
+/// Opens one MOTChallenge file per camera, every frame number from the first
+/// to the last (see the module documentation).
 pub fn open(paths: &[PathBuf], cameras: &[Camera]) -> Result<FrameStream> {
-    check_one_path_per_camera(paths, cameras, "MOTChallenge files")?;
-    let mut per_camera = Vec::with_capacity(paths.len());
-    for path in paths {
-        per_camera.push(read_file(path)?);
-    }
+    let mut per_camera = read_all(paths, cameras)?;
     let first = per_camera
         .iter()
         .filter_map(|m| m.keys().next())
@@ -41,23 +44,44 @@ pub fn open(paths: &[PathBuf], cameras: &[Camera]) -> Result<FrameStream> {
         .max()
         .copied();
     let (Some(first), Some(last)) = (first, last) else {
-        let names: Vec<String> = paths.iter().map(|p| p.display().to_string()).collect();
-        return Err(Error::input(
-            first_path(paths),
-            None,
-            format!(
-                "empty sequence: no detection rows in any of {}",
-                names.join(", ")
-            ),
-        ));
+        return Err(empty_sequence(paths));
     };
     Ok(Box::new((first..=last).map(move |number| {
         let views = per_camera
             .iter_mut()
             .map(|m| Some(m.remove(&number).unwrap_or_default()))
             .collect();
-        Ok(Frame { number, views })
+        Ok(crate::model::frame::Frame { number, views })
     })))
+}
+
+/// Opens one MOTChallenge file per camera: only the frames with a row in
+/// some file (see the module documentation).
+pub fn open_sparse(paths: &[PathBuf], cameras: &[Camera]) -> Result<FrameStream> {
+    let per_camera = read_all(paths, cameras)?;
+    if per_camera.iter().all(ByFrame::is_empty) {
+        return Err(empty_sequence(paths));
+    }
+    Ok(grouped_stream(per_camera))
+}
+
+/// Every camera's file, grouped by frame.
+fn read_all(paths: &[PathBuf], cameras: &[Camera]) -> Result<Vec<ByFrame>> {
+    check_one_path_per_camera(paths, cameras, "MOTChallenge files")?;
+    paths.iter().map(|p| read_file(p)).collect()
+}
+
+/// The error for files without a single row.
+fn empty_sequence(paths: &[PathBuf]) -> Error {
+    let names: Vec<String> = paths.iter().map(|p| p.display().to_string()).collect();
+    Error::input(
+        first_path(paths),
+        None,
+        format!(
+            "empty sequence: no detection rows in any of {}",
+            names.join(", ")
+        ),
+    )
 }
 
 /// Reads one file into detections grouped by frame, keeping file order
@@ -157,7 +181,7 @@ mod tests {
             "3,-1,1,2,3,4,0.5,-1,-1,-1\n1,-1,5,6,7,8,0.1\n\n3,7,0,0,1,1,0.9\n",
         );
         let b = temp_file("b.txt", "5, -1, 1, 1, 2, 2, 0.3\n");
-        let frames: Vec<Frame> = open(&[a, b], &cams(2))
+        let frames: Vec<crate::model::frame::Frame> = open(&[a, b], &cams(2))
             .unwrap()
             .collect::<Result<_>>()
             .unwrap();

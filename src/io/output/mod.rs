@@ -26,7 +26,10 @@ use serde::{Deserialize, Serialize};
 pub mod csv;
 
 use crate::error::{Error, Result};
-use crate::io::files::{next_temp_number, AtomicFile};
+use crate::io::files::{
+    check_folder_target, forget_temporary, next_temp_number, register_temporary, replace_folder,
+    AtomicFile, MARKER_TEXT, OUTPUT_MARKER,
+};
 use crate::model::frame::TrackEstimate;
 use csv::{check_frame, PoseCsvWriter, TrackCsvWriter};
 
@@ -49,7 +52,18 @@ pub trait ResultWriter {
     fn write_frame(&mut self, frame: i64, tracks: &[TrackEstimate]) -> Result<()>;
     /// Makes the output appear; until then nothing at the target changes.
     fn finish(self: Box<Self>) -> Result<()>;
+    /// Frames `from..=to` have no tracks (the tracker was idle through a gap
+    /// in the input). A file with one row per track needs nothing; a writer
+    /// with one file per frame writes its empty files, or fails when there
+    /// would be more than [`MAX_EMPTY_FILES`] of them.
+    fn skip_empty(&mut self, from: i64, to: i64) -> Result<()> {
+        let _ = (from, to);
+        Ok(())
+    }
 }
+
+/// Most empty per-frame files one run writes for gaps in its input.
+pub const MAX_EMPTY_FILES: i64 = 100_000;
 
 impl ResultWriter for TrackCsvWriter {
     fn write_frame(&mut self, frame: i64, tracks: &[TrackEstimate]) -> Result<()> {
@@ -140,6 +154,8 @@ pub struct EasyMocapWriter {
     target: PathBuf,
     temp: PathBuf,
     last_frame: Option<i64>,
+    /// Empty files written for gaps so far ([`MAX_EMPTY_FILES`]).
+    empty_files: i64,
     done: bool,
 }
 
@@ -153,6 +169,8 @@ impl EasyMocapWriter {
                 "output path does not name a folder",
             ));
         };
+        // Only a folder this tool wrote (or none, or an empty one) is replaced.
+        check_folder_target(dir)?;
         let parent = dir.parent().filter(|p| !p.as_os_str().is_empty());
         let temp_name = format!(
             ".{}.tmp-{}-{}",
@@ -164,11 +182,19 @@ impl EasyMocapWriter {
             Some(p) => p.join(temp_name),
             None => PathBuf::from(temp_name),
         };
-        std::fs::create_dir_all(&temp).map_err(|e| Error::io(&temp, e))?;
+        register_temporary(&temp);
+        let made = std::fs::create_dir_all(&temp)
+            .and_then(|()| std::fs::write(temp.join(OUTPUT_MARKER), MARKER_TEXT));
+        if let Err(e) = made {
+            let _ = std::fs::remove_dir_all(&temp);
+            forget_temporary(&temp);
+            return Err(Error::io(&temp, e));
+        }
         Ok(EasyMocapWriter {
             target: dir.to_path_buf(),
             temp,
             last_frame: None,
+            empty_files: 0,
             done: false,
         })
     }
@@ -194,24 +220,30 @@ impl ResultWriter for EasyMocapWriter {
         std::fs::write(&path, text).map_err(|e| Error::io(&path, e))
     }
 
+    fn skip_empty(&mut self, from: i64, to: i64) -> Result<()> {
+        let count = to.saturating_sub(from).saturating_add(1).max(0);
+        self.empty_files = self.empty_files.saturating_add(count);
+        if self.empty_files > MAX_EMPTY_FILES {
+            return Err(Error::input(
+                &self.target,
+                None,
+                format!(
+                    "frames {from} to {to} have no detections: the EasyMocap output would need an empty file for each of these {count} frames (at most {MAX_EMPTY_FILES} in all); renumber the input frames or use format = \"csv\""
+                ),
+            ));
+        }
+        for frame in from..=to {
+            self.write_frame(frame, &[])?;
+        }
+        Ok(())
+    }
+
     fn finish(mut self: Box<Self>) -> Result<()> {
-        // A folder cannot be renamed over a non-empty one: move the old
-        // result aside first and delete it only once the new one is in place.
-        let old = self.temp.with_extension("old");
-        let had_old = self.target.exists();
-        if had_old {
-            std::fs::rename(&self.target, &old).map_err(|e| Error::io(&self.target, e))?;
-        }
-        if let Err(e) = std::fs::rename(&self.temp, &self.target) {
-            if had_old {
-                let _ = std::fs::rename(&old, &self.target);
-            }
-            return Err(Error::io(&self.target, e));
-        }
+        // A folder cannot be renamed over a non-empty one: the old result
+        // is moved aside and deleted only once the new one is in place.
+        replace_folder(&self.temp, &self.target)?;
         self.done = true;
-        if had_old {
-            let _ = std::fs::remove_dir_all(&old);
-        }
+        forget_temporary(&self.temp);
         Ok(())
     }
 }
@@ -221,6 +253,7 @@ impl Drop for EasyMocapWriter {
         if !self.done {
             // Not finished: the partial sequence is thrown away.
             let _ = std::fs::remove_dir_all(&self.temp);
+            forget_temporary(&self.temp);
         }
     }
 }
