@@ -40,6 +40,20 @@ fn point_in_polygon(poly: &[[f64; 2]], x: f64, y: f64) -> bool {
     inside
 }
 
+/// The area the even-odd rule sees inside a polygon, approximated by the
+/// absolute shoelace sum (exact for a simple polygon; zero for a degenerate
+/// one, whose vertices are repeated or on one line).
+fn polygon_area(poly: &[[f64; 2]]) -> f64 {
+    let n = poly.len();
+    let twice: f64 = (0..n)
+        .map(|i| {
+            let ([x0, y0], [x1, y1]) = (poly[i], poly[(i + 1) % n]);
+            x0 * y1 - x1 * y0
+        })
+        .sum();
+    0.5 * twice.abs()
+}
+
 impl Area {
     /// Checks the bounds and the polygon; on failure, the reason.
     pub fn validate(&self) -> std::result::Result<(), String> {
@@ -56,6 +70,10 @@ impl Area {
             Some(p) if p.iter().flatten().any(|v| !v.is_finite()) => {
                 Err("polygon has a non-finite vertex".into())
             }
+            Some(p) if polygon_area(p).is_nan() || polygon_area(p) <= 1e-6 => Err(format!(
+                "polygon encloses no floor (area {:.3e} m^2): its vertices are repeated or on one line, so every detection would be dropped",
+                polygon_area(p)
+            )),
             _ => Ok(()),
         }
     }

@@ -229,6 +229,9 @@ impl Distortion {
     }
 }
 
+/// Smallest distance of a camera centre from the floor plane (m).
+pub const MIN_CENTRE_HEIGHT: f64 = 0.01;
+
 impl Camera {
     /// Builds a camera from a projection matrix. Fails (with a reason) when
     /// `P` is not finite, its left 3x3 block is singular, or the floor is seen
@@ -260,6 +263,15 @@ impl Camera {
             .try_inverse()
             .ok_or("projection matrix is singular (its left 3x3 block has no inverse)")?;
         let centre = -(m_inv * p.column(3));
+        // A centre on the floor plane sees the floor edge-on: no floor point
+        // can be recovered from a pixel (the homography is singular, or so
+        // near it that the back-projection would be noise).
+        if centre.z.abs() < MIN_CENTRE_HEIGHT {
+            return Err(format!(
+                "the camera centre ({:.3}, {:.3}, {:.3}) lies on the floor plane z = 0: the floor cannot be seen from there (check the units and the axes)",
+                centre.x, centre.y, centre.z
+            ));
+        }
         let floor = Matrix3::from_columns(&[p.column(0), p.column(1), p.column(3)]);
         let floor_inv = floor
             .try_inverse()
@@ -294,6 +306,21 @@ impl Camera {
             return Err(
                 "R is not a rotation matrix (R^T R differs from I by more than 1e-3)".into(),
             );
+        }
+        // A mirror or a negative focal length would otherwise be turned round
+        // silently (P is only defined up to sign): a calibration that says
+        // either is wrong, and the fix belongs in the file.
+        let det = r.determinant();
+        if det < 0.0 {
+            return Err(format!(
+                "R is a reflection, not a rotation (det(R) = {det:.3}): the calibration mirrors the world; check the sign of one axis"
+            ));
+        }
+        let (fx, fy) = (k[(0, 0)] / k[(2, 2)], k[(1, 1)] / k[(2, 2)]);
+        if !(fx > 0.0 && fy > 0.0) {
+            return Err(format!(
+                "K has a focal length that is not positive (fx = {fx}, fy = {fy} pixels)"
+            ));
         }
         let mut rt = Matrix3x4::zeros();
         rt.fixed_view_mut::<3, 3>(0, 0).copy_from(r);

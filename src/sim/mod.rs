@@ -80,7 +80,7 @@ impl SimConfig {
         let prob = |v: f64| (0.0..=1.0).contains(&v);
         let non_negative = |v: f64| v.is_finite() && v >= 0.0;
         let a = self.area;
-        let checks: [(bool, &'static str, &str); 6] = [
+        let checks: [(bool, &'static str, &str); 8] = [
             (
                 self.fps.is_finite() && self.fps > 0.0,
                 "fps",
@@ -103,6 +103,18 @@ impl SimConfig {
                 "area",
                 "must be [x0, x1, y0, y1] with x1 > x0 and y1 > y0",
             ),
+            (
+                a.iter().all(|v| v.abs() <= MAX_COORDINATE)
+                    && a[1] - a[0] <= MAX_EXTENT
+                    && a[3] - a[2] <= MAX_EXTENT,
+                "area",
+                "must lie within 100 km of the origin and be at most 10 km across",
+            ),
+            (
+                self.false_positives <= MAX_FALSE_POSITIVES,
+                "false_positives",
+                "must be at most 1000 per camera and frame",
+            ),
         ];
         match checks.iter().find(|c| !c.0) {
             Some(&(_, key, msg)) => Err((key, msg.to_string())),
@@ -110,6 +122,19 @@ impl SimConfig {
         }
     }
 }
+
+/// Largest width or depth of a simulated walking area (m).
+pub const MAX_EXTENT: f64 = 10_000.0;
+/// Largest distance of a walking area's edge from the origin (m).
+pub const MAX_COORDINATE: f64 = 100_000.0;
+/// Largest mean of false boxes per camera and frame.
+pub const MAX_FALSE_POSITIVES: f64 = 1000.0;
+/// Most simulated people.
+pub const MAX_PEOPLE: usize = 10_000;
+/// Most simulated frames.
+pub const MAX_FRAMES: usize = 10_000_000;
+/// Most ring cameras.
+pub const MAX_RING: usize = 1000;
 
 /// One simulated time step: the detections and the truth behind them.
 #[derive(Debug, Clone, PartialEq)]

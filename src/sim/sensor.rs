@@ -63,7 +63,7 @@ pub(crate) fn observe(
         if coverage > MAX_COVERAGE || rng.chance(cfg.miss) {
             continue;
         }
-        out.push(true_detection(camera, c, &nearer, coverage, cfg, rng));
+        out.extend(true_detection(camera, c, &nearer, coverage, cfg, rng));
     }
     let keypoints = cfg.skeleton.as_ref().map_or(0, |s| s.count());
     for _ in 0..rng.poisson(cfg.false_positives) {
@@ -85,7 +85,9 @@ fn candidate<'a>(camera: &Camera, truth: &'a Truth) -> Option<Candidate<'a>> {
     })
 }
 
-/// A noisy detection of a visible person.
+/// A noisy detection of a visible person; `None` (a miss) when the noise
+/// moved the box out of the image altogether: a detector cannot report it,
+/// and the exact true box in its place would score huge noise as perfect.
 fn true_detection(
     camera: &Camera,
     c: &Candidate,
@@ -93,7 +95,7 @@ fn true_detection(
     coverage: f64,
     cfg: &SimConfig,
     rng: &mut Rng,
-) -> Detection {
+) -> Option<Detection> {
     let b = c.bbox;
     let noisy = [
         b[0] + rng.gauss(0.0, cfg.box_noise),
@@ -108,7 +110,7 @@ fn true_detection(
         (noisy[3] - noisy[1]).max(1.0),
     ];
     // Real detectors never report pixels outside the image.
-    let bbox = clip(&raw, camera).unwrap_or(b);
+    let bbox = clip(&raw, camera);
     let keypoints = c
         .truth
         .joints
@@ -117,11 +119,13 @@ fn true_detection(
         .collect();
     // Partly hidden people get less confident detections.
     let score = (0.99 - 0.25 * coverage - 0.15 * rng.uniform()).clamp(0.6, 0.99);
-    Detection {
-        bbox,
+    // Decided only after every draw, so the random stream (and with it the
+    // rest of the scene) does not depend on it.
+    Some(Detection {
+        bbox: bbox?,
         score,
         keypoints,
-    }
+    })
 }
 
 /// One keypoint: `[0, 0, 0]` when outside the image or behind a nearer

@@ -20,6 +20,10 @@ use crate::tracker::Tracker;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
+/// Most frames a lost track may be kept (`tracker.max_missed_seconds` times
+/// `tracker.fps`).
+pub const MAX_MISSED_FRAMES: f64 = 1e6;
+
 /// A whole run: inputs, outputs and tracker parameters.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -183,7 +187,20 @@ impl Config {
         }
         self.tracker
             .validate()
-            .or_else(|(k, m)| err(&format!("tracker.{k}"), &m))
+            .or_else(|(k, m)| err(&format!("tracker.{k}"), &m))?;
+        // Lost tracks are kept this many frames: bounded, so that a gap in
+        // the input costs bounded work (see `pipeline::MAX_GAP_STEPS`).
+        let kept = self.tracker.max_missed_seconds * self.tracker.fps;
+        if kept > MAX_MISSED_FRAMES {
+            return err(
+                "tracker.max_missed_seconds",
+                &format!(
+                    "keeps lost tracks for {kept:.3e} frames at tracker.fps = {}: at most {MAX_MISSED_FRAMES:.0e} frames",
+                    self.tracker.fps
+                ),
+            );
+        }
+        Ok(())
     }
 }
 

@@ -68,11 +68,22 @@ impl SimulationConfig {
     /// Range checks; on failure, the key (without `simulation.`) and the reason.
     pub fn validate(&self) -> std::result::Result<(), (String, String)> {
         let fail = |k: &str, m: &str| Err((k.to_string(), m.to_string()));
+        use crate::sim::{MAX_COORDINATE, MAX_EXTENT, MAX_FALSE_POSITIVES, MAX_FRAMES};
+        use crate::sim::{MAX_PEOPLE, MAX_RING};
         if self.frames == 0 {
             return fail("frames", "must be at least 1");
         }
+        if self.frames > MAX_FRAMES {
+            return Err(("frames".into(), format!("must be at most {MAX_FRAMES}")));
+        }
+        if self.people > MAX_PEOPLE {
+            return Err(("people".into(), format!("must be at most {MAX_PEOPLE}")));
+        }
         if self.ring == Some(0) {
             return fail("ring", "must be at least 1");
+        }
+        if self.ring.is_some_and(|r| r > MAX_RING) {
+            return Err(("ring".into(), format!("must be at most {MAX_RING} cameras")));
         }
         if !matches!(self.area.len(), 2 | 4) {
             return fail(
@@ -83,6 +94,15 @@ impl SimulationConfig {
         let [x0, x1, y0, y1] = self.floor_area();
         if ![x0, x1, y0, y1].iter().all(|v| v.is_finite()) || x1 <= x0 || y1 <= y0 {
             return fail("area", "must be a non-empty rectangle of finite numbers");
+        }
+        if [x0, x1, y0, y1].iter().any(|v| v.abs() > MAX_COORDINATE)
+            || x1 - x0 > MAX_EXTENT
+            || y1 - y0 > MAX_EXTENT
+        {
+            return fail(
+                "area",
+                "must lie within 100 km of the origin and be at most 10 km across",
+            );
         }
         if !["body25", "coco17", "none"].contains(&self.keypoints.as_str()) {
             return fail("keypoints", "must be \"body25\", \"coco17\" or \"none\"");
@@ -99,6 +119,12 @@ impl SimulationConfig {
             if !(v.is_finite() && v >= 0.0) {
                 return Err((k.into(), format!("must be >= 0, got {v}")));
             }
+        }
+        if self.false_positives > MAX_FALSE_POSITIVES {
+            return fail(
+                "false_positives",
+                "must be at most 1000 per camera and frame",
+            );
         }
         Ok(())
     }
