@@ -825,3 +825,545 @@ fn eval_pose_json_has_null_not_nan_when_nothing_matches() {
         }
     }
 }
+
+// ---- issue 17: never lose a user's data, never be silently wrong ----
+
+/// Every file under `dir` with its bytes, to show that nothing changed.
+fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.push((p.clone(), std::fs::read(&p).unwrap()));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+/// Temporary files (`.<name>.tmp-...`) anywhere under `dir`.
+fn temporaries(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.file_name().unwrap().to_string_lossy().contains(".tmp-") {
+                out.push(p.clone());
+            }
+            if p.is_dir() && !p.is_symlink() {
+                stack.push(p);
+            }
+        }
+    }
+    out
+}
+
+/// Runs `track args`: exit 2, no panic, every `needles` in the message.
+fn refuses(args: &[&str], needles: &[&str]) -> String {
+    let out = track(args);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    for n in needles {
+        assert!(err.contains(n), "`{n}` not in: {err}");
+    }
+    err
+}
+
+const SIM_JSONL: &str = "format = \"jsonl\"\npaths = [\"detections.jsonl\"]";
+
+#[test]
+fn outputs_never_replace_an_input_the_config_or_each_other() {
+    let dir = dataset("policy", None);
+    let cfg = config(&dir, "cameras.json", SIM_JSONL, "format = \"easymocap\"\n");
+    let c = cfg.to_str().unwrap();
+    let before = snapshot(&dir);
+    let d = dir.to_str().unwrap();
+    let name = dir.file_name().unwrap().to_str().unwrap();
+    let dotdot = format!("{d}/../{name}/");
+    let links = temp_dir("policy-links");
+    let link = links.join("project");
+    std::os::unix::fs::symlink(&*dir, &link).unwrap();
+    let l = link.to_str().unwrap();
+    // The project folder (as given, through `..`, through a link): deleted
+    // and replaced by pose JSON before the fix.
+    for poses in [d, dotdot.as_str(), l] {
+        refuses(
+            &["--config", c, "-q", "--poses", poses],
+            &["refusing", "config"],
+        );
+    }
+    let det = dir.join("detections.jsonl");
+    let cams = dir.join("cameras.json");
+    for tracks in [&det, &cams, &cfg] {
+        refuses(
+            &["--config", c, "-q", "--tracks", tracks.to_str().unwrap()],
+            &["refusing", "tracks output"],
+        );
+    }
+    let same = dir.join("out.csv");
+    let s = same.to_str().unwrap();
+    let csv_cfg = write(
+        &dir,
+        "csv.toml",
+        &format!("[cameras]\nfile = \"cameras.json\"\n[detections]\n{SIM_JSONL}\n"),
+    );
+    let before_csv = snapshot(&dir);
+    refuses(
+        &[
+            "--config",
+            csv_cfg.to_str().unwrap(),
+            "-q",
+            "--tracks",
+            s,
+            "--poses",
+            s,
+        ],
+        &["refusing", "is the tracks output"],
+    );
+    refuses(
+        &["convert", "--config", c, "--out", det.to_str().unwrap()],
+        &["refusing", "detection input"],
+    );
+    refuses(&["convert", "--config", c, "--out", l], &["refusing"]);
+    std::fs::remove_file(&csv_cfg).unwrap();
+    assert_eq!(snapshot(&dir), before);
+    drop(before_csv);
+    assert!(temporaries(&dir).is_empty());
+}
+
+#[test]
+fn a_folder_output_replaces_only_a_folder_this_tool_wrote() {
+    let dir = dataset("folders", None);
+    let cfg = config(&dir, "cameras.json", SIM_JSONL, "format = \"easymocap\"\n");
+    let c = cfg.to_str().unwrap();
+    // Somebody's folder (an OpenPose camera folder, say): kept.
+    let theirs = dir.join("op_cam1");
+    write(&theirs, "000000000001_keypoints.json", "{\"people\": []}");
+    refuses(
+        &["--config", c, "-q", "--poses", theirs.to_str().unwrap()],
+        &["did not write", ".track-output"],
+    );
+    assert!(theirs.join("000000000001_keypoints.json").exists());
+    // A new folder, then the same again: ours, replaced.
+    let ours = dir.join("poses");
+    for _ in 0..2 {
+        let out = track(&["--config", c, "-q", "--poses", ours.to_str().unwrap()]);
+        assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+        assert!(ours.join(".track-output").exists());
+        assert!(ours.join("000001.json").exists());
+    }
+    // An empty folder holds nothing to lose.
+    let empty = dir.join("empty");
+    std::fs::create_dir(&empty).unwrap();
+    let out = track(&["--config", c, "-q", "--poses", empty.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    // A file where the folder would go.
+    refuses(
+        &[
+            "--config",
+            c,
+            "-q",
+            "--poses",
+            dir.join("gt_world.txt").to_str().unwrap(),
+        ],
+        &["not a folder"],
+    );
+    // `simulate --out` is a folder output too.
+    refuses(
+        &[
+            "simulate",
+            "--people",
+            "1",
+            "--frames",
+            "2",
+            "--seed",
+            "1",
+            "--ring",
+            "2",
+            "--area",
+            "4x4",
+            "--out",
+            theirs.to_str().unwrap(),
+        ],
+        &["did not write"],
+    );
+    assert!(temporaries(&dir).is_empty(), "{:?}", temporaries(&dir));
+}
+
+#[test]
+fn an_output_that_is_a_folder_fails_before_writing_anything() {
+    let dir = dataset("out-dir", None);
+    let cfg = config(&dir, "cameras.json", SIM_JSONL, "");
+    let folder = dir.join("a_folder");
+    std::fs::create_dir(&folder).unwrap();
+    refuses(
+        &[
+            "--config",
+            cfg.to_str().unwrap(),
+            "-q",
+            "--tracks",
+            folder.to_str().unwrap(),
+        ],
+        &["is a folder"],
+    );
+    refuses(
+        &[
+            "convert",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--out",
+            folder.to_str().unwrap(),
+        ],
+        &["is a folder"],
+    );
+    assert!(temporaries(&dir).is_empty(), "{:?}", temporaries(&dir));
+    assert_eq!(std::fs::read_dir(&folder).unwrap().count(), 0);
+}
+
+#[test]
+fn sigint_and_sigterm_remove_the_temporary_files() {
+    for (signal, code) in [("-TERM", 15), ("-INT", 2)] {
+        let dir = temp_dir("signal");
+        let tracks = dir.join("t.csv");
+        let mut child = Command::new(BIN)
+            .args([
+                "demo",
+                "-q",
+                "--set",
+                "simulation.frames=5000000",
+                "--tracks",
+                tracks.to_str().unwrap(),
+            ])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        // Wait until the run has its temporary file.
+        let start = std::time::Instant::now();
+        while temporaries(&dir).is_empty() && start.elapsed().as_secs() < 20 {
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        assert!(!temporaries(&dir).is_empty(), "no temporary file appeared");
+        let pid = child.id().to_string();
+        let killed = Command::new("kill").args([signal, &pid]).status().unwrap();
+        assert!(killed.success());
+        let status = child.wait().unwrap();
+        assert_eq!(status.code(), Some(128 + code), "{status:?}");
+        assert!(temporaries(&dir).is_empty(), "{:?}", temporaries(&dir));
+        assert!(!tracks.exists());
+    }
+}
+
+#[test]
+fn plot_draws_everything_before_it_writes() {
+    let dir = dataset("plot-first", None);
+    let pics = dir.join("pics");
+    let args = |extra: &[&str]| -> Vec<String> {
+        let mut v: Vec<String> = [
+            "plot",
+            "--tracks",
+            dir.join("gt_world.txt").to_str().unwrap(),
+            "--cameras",
+            dir.join("cameras.json").to_str().unwrap(),
+            "--out",
+            pics.to_str().unwrap(),
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        v.extend(extra.iter().map(|s| s.to_string()));
+        v
+    };
+    // --ospa without --gt fails after the first picture was drawn.
+    let a = args(&["--ospa"]);
+    let a: Vec<&str> = a.iter().map(String::as_str).collect();
+    refuses(&a, &["--gt"]);
+    assert!(!pics.exists() || std::fs::read_dir(&pics).unwrap().count() == 0);
+    // A picture may not replace an input either.
+    let gt = std::fs::read_to_string(dir.join("gt_world.txt")).unwrap();
+    let input = write(&dir, "pics/birds_eye.svg", &gt);
+    let a = args(&["--gt", input.to_str().unwrap()]);
+    let a: Vec<&str> = a.iter().map(String::as_str).collect();
+    refuses(&a, &["refusing", "ground truth"]);
+    assert_eq!(std::fs::read_to_string(&input).unwrap(), gt);
+}
+
+#[test]
+fn simulator_values_that_would_panic_or_allocate_without_bound_are_exit_2() {
+    for area in [
+        "nanx5",
+        "5xnan",
+        "infx5",
+        "1e20x1e20",
+        "-1e20,0,0,5",
+        "20000x5",
+    ] {
+        let dir = temp_dir("sim-area");
+        let out = dir.join("set");
+        let flag = format!("--area={area}");
+        refuses(
+            &[
+                "simulate",
+                "--people",
+                "1",
+                "--frames",
+                "3",
+                "--seed",
+                "1",
+                "--ring",
+                "4",
+                &flag,
+                "--out",
+                out.to_str().unwrap(),
+            ],
+            &["--area"],
+        );
+        assert!(!out.exists());
+    }
+    for set in [
+        "simulation.area=[1e20,1e20]",
+        "simulation.area=[nan,5]",
+        "simulation.false_positives=1e12",
+        "simulation.people=100000000",
+        "simulation.frames=1000000000000",
+        "simulation.ring=1000000",
+    ] {
+        refuses(&["demo", "-q", "--set", set], &["simulation."]);
+    }
+}
+
+#[test]
+fn huge_box_noise_is_not_scored_as_perfect() {
+    let out = track(&[
+        "demo",
+        "-q",
+        "--json",
+        "--set",
+        "simulation.frames=40",
+        "--set",
+        "simulation.box_noise=100000",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let s: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let mota = s["scores"]["MOTA"].as_f64().unwrap();
+    assert!(mota < 50.0, "MOTA {mota} under box noise of 1e5 px");
+}
+
+/// MOTChallenge rows of the simulated dataset in `dir` (frame, camera
+/// index, row text), from its native lines.
+fn mot_rows(dir: &Path) -> Vec<Vec<String>> {
+    let mut per_camera = vec![Vec::new(); 4];
+    for line in jsonl_lines(dir) {
+        let v: serde_json::Value = serde_json::from_str(&line).unwrap();
+        let Some(cam) = v["camera"].as_str() else {
+            continue;
+        };
+        let c: usize = cam.trim_start_matches("sim").parse::<usize>().unwrap() - 1;
+        for d in v["detections"].as_array().unwrap() {
+            let b: Vec<f64> = d["box"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect();
+            per_camera[c].push(format!(
+                "{},-1,{},{},{},{},{}",
+                v["frame"], b[0], b[1], b[2], b[3], d["score"]
+            ));
+        }
+    }
+    per_camera
+}
+
+#[test]
+fn a_gap_of_1e15_frames_is_not_stepped_through() {
+    let dir = dataset("gap", None);
+    let rows = mot_rows(&dir);
+    let paths = "paths = [\"c1.txt\", \"c2.txt\", \"c3.txt\", \"c4.txt\"]";
+    let dets = format!("format = \"motchallenge\"\n{paths}");
+    let run = |last: Option<&str>| -> (Vec<String>, serde_json::Value) {
+        for (c, r) in rows.iter().enumerate() {
+            let mut text = r.join("\n") + "\n";
+            if let Some(l) = last {
+                text += &format!("{l},-1,100,100,50,120,0.9\n");
+            }
+            write(&dir, &format!("c{}.txt", c + 1), &text);
+        }
+        let cfg = config(&dir, "cameras.json", &dets, "");
+        let start = std::time::Instant::now();
+        let out = track(&["--config", cfg.to_str().unwrap(), "-q", "--json"]);
+        let secs = start.elapsed().as_secs_f64();
+        assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+        // 1 s on an idle machine; the margin is for a loaded CI.
+        assert!(secs < 5.0, "{secs} s");
+        let tracks = std::fs::read_to_string(dir.join("tracks.csv")).unwrap();
+        (
+            tracks.lines().map(String::from).collect(),
+            serde_json::from_slice(&out.stdout).unwrap(),
+        )
+    };
+    let (plain, _) = run(None);
+    let (gap, summary) = run(Some("1000000000000000"));
+    assert_eq!(summary["frames"].as_f64(), Some(1e15));
+    // The tracks alive at the gap coast through it exactly as before.
+    let upto = |rows: &[String], last: i64| -> Vec<String> {
+        rows.iter()
+            .filter(|r| {
+                r.split(',')
+                    .next()
+                    .unwrap()
+                    .parse::<i64>()
+                    .is_ok_and(|f| f <= last)
+            })
+            .cloned()
+            .collect()
+    };
+    assert_eq!(upto(&gap, 60), upto(&plain, 60));
+    assert!(plain.len() > 100);
+    // A modest gap is stepped frame by frame: the same rows as the
+    // gap-filled stream of the reader.
+    let (small, _) = run(Some("400"));
+    assert_eq!(upto(&small, 399), upto(&gap, 399));
+}
+
+/// A config for `track cameras` on `krt.json`.
+const CAMERAS_ONLY: &str =
+    "[cameras]\nfile = \"krt.json\"\n[detections]\nformat = \"jsonl\"\npaths = [\"unused.jsonl\"]\n";
+
+/// One native camera with `k`, `r`, `t` (JSON arrays).
+fn krt_camera(dir: &Path, k: &str, r: &str, t: &str) -> PathBuf {
+    write(
+        dir,
+        "krt.json",
+        &format!(
+            "{{\"cameras\": [{{\"name\": \"a\", \"width\": 1000, \"height\": 800, \"K\": {k}, \"R\": {r}, \"t\": {t}}}]}}"
+        ),
+    )
+}
+
+#[test]
+fn calibrations_that_would_be_turned_round_are_refused() {
+    let dir = temp_dir("calib");
+    let k = "[[1000, 0, 500], [0, 1000, 400], [0, 0, 1]]";
+    let r = "[[1, 0, 0], [0, 0, -1], [0, 1, 0]]";
+    let t = "[0, 1.5, 5]";
+    let cases = [
+        (k, "[[-1, 0, 0], [0, 0, -1], [0, 1, 0]]", t, "reflection"),
+        (
+            "[[-1000, 0, 500], [0, 1000, 400], [0, 0, 1]]",
+            r,
+            t,
+            "focal",
+        ),
+        (
+            "[[1000, 0, 500], [0, -1000, 400], [0, 0, 1]]",
+            r,
+            t,
+            "focal",
+        ),
+        (k, r, "[0, 0, 5]", "floor plane"),
+    ];
+    for (k, r, t, needle) in cases {
+        krt_camera(&dir, k, r, t);
+        let cfg = write(&dir, "c.toml", CAMERAS_ONLY);
+        refuses(&["cameras", "--config", cfg.to_str().unwrap()], &[needle]);
+    }
+    // The good one passes.
+    krt_camera(&dir, k, r, t);
+    let cfg = write(&dir, "c.toml", CAMERAS_ONLY);
+    let out = track(&["cameras", "--config", cfg.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+}
+
+#[test]
+fn a_degenerate_area_polygon_is_refused() {
+    let dir = dataset("polygon", None);
+    for poly in [
+        "[[0, 0], [1, 1], [2, 2]]",
+        "[[1, 1], [1, 1], [1, 1], [1, 1]]",
+        "[[0, 0], [4, 0], [4, 0]]",
+    ] {
+        let cfg = config(
+            &dir,
+            "cameras.json",
+            SIM_JSONL,
+            &format!("\n[area]\npolygon = {poly}\n"),
+        );
+        fails_cleanly(&cfg, &["area", "encloses no floor"]);
+    }
+}
+
+#[test]
+fn messages_are_one_short_line_whatever_the_input() {
+    let dir = dataset("messages", None);
+    let long = "n".repeat(1 << 20);
+    for name in [long.as_str(), "a\\u001b[31mred\\u0007\\nnext"] {
+        let cfg = config(
+            &dir,
+            "cameras.json",
+            SIM_JSONL,
+            &format!("\n[[camera_off]]\ncamera = \"{name}\"\nfrom = 1\nto = 2\n"),
+        );
+        let err = fails_cleanly(&cfg, &["no camera named"]);
+        assert!(err.len() < 1500, "{} bytes", err.len());
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        assert!(!err.contains('\u{1b}') && !err.contains('\u{7}'), "{err:?}");
+    }
+}
+
+#[test]
+fn byte_order_marks_are_accepted_everywhere() {
+    let (dir, cfg) = mot_case("bom", "2,-1,100,100,50,120,0.9,-1,-1,-1");
+    for c in 1..=4 {
+        let p = dir.join(format!("Cam_{c}.txt"));
+        let text = std::fs::read_to_string(&p).unwrap();
+        std::fs::write(&p, format!("\u{feff}{text}")).unwrap();
+    }
+    let cams = dir.join("cameras.json");
+    let text = std::fs::read_to_string(&cams).unwrap();
+    std::fs::write(&cams, format!("\u{feff}{text}")).unwrap();
+    let out = track(&["--config", cfg.to_str().unwrap(), "-q"]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    // And in JSON Lines.
+    let det = dir.join("detections.jsonl");
+    let text = std::fs::read_to_string(&det).unwrap();
+    std::fs::write(&det, format!("\u{feff}{text}")).unwrap();
+    let cfg = config(&dir, "cameras.json", SIM_JSONL, "");
+    let out = track(&["--config", cfg.to_str().unwrap(), "-q"]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+}
+
+#[test]
+fn a_folder_or_a_link_loop_given_as_an_input_is_exit_2() {
+    let dir = dataset("bad-paths", None);
+    std::fs::create_dir(dir.join("a_folder")).unwrap();
+    std::os::unix::fs::symlink(dir.join("loop_b"), dir.join("loop_a")).unwrap();
+    std::os::unix::fs::symlink(dir.join("loop_a"), dir.join("loop_b")).unwrap();
+    for bad in ["a_folder", "loop_a"] {
+        let paths = format!("paths = [\"{bad}\", \"{bad}\", \"{bad}\", \"{bad}\"]");
+        let cfg = config(
+            &dir,
+            "cameras.json",
+            &format!("format = \"motchallenge\"\n{paths}"),
+            "",
+        );
+        fails_cleanly(&cfg, &[bad]);
+        let cfg = config(&dir, bad, SIM_JSONL, "");
+        fails_cleanly(&cfg, &[bad]);
+        let cfg = config(
+            &dir,
+            "cameras.json",
+            &format!("format = \"jsonl\"\npaths = [\"{bad}\"]"),
+            "",
+        );
+        fails_cleanly(&cfg, &[bad]);
+        refuses(&["--config", dir.join(bad).to_str().unwrap(), "-q"], &[bad]);
+    }
+}

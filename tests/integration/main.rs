@@ -14,6 +14,7 @@ mod formats;
 mod fuzz;
 mod fuzz_common;
 mod fuzz_regressions;
+mod fuzz_values;
 mod io_readers;
 mod long_run;
 mod paths;
