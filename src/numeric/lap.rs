@@ -66,6 +66,32 @@ impl Solver {
         if rows <= cols && self.distinct_row_minima(cost, rows, cols) {
             return &self.result;
         }
+        if rows * cols >= SPLIT_FROM {
+            if let Some(parts) = components(cost, rows, cols) {
+                // Independent blocks: each is solved on its own rows and
+                // feasible columns, so the work follows the feasible pairs,
+                // not rows x cols.
+                let mut inner = Solver::default();
+                let mut sub = Vec::new();
+                for (part_rows, part_cols) in parts {
+                    sub.clear();
+                    for &r in &part_rows {
+                        sub.extend(part_cols.iter().map(|&c| cost[r * cols + c]));
+                    }
+                    let answer = inner.solve(&sub, part_rows.len(), part_cols.len());
+                    for (k, a) in answer.iter().enumerate() {
+                        self.result[part_rows[k]] = a.map(|j| part_cols[j]);
+                    }
+                }
+                return &self.result;
+            }
+        }
+        self.solve_dense(cost, rows, cols)
+    }
+
+    /// The shortest-augmenting-path search on the whole matrix.
+    fn solve_dense(&mut self, cost: &[f64], rows: usize, cols: usize) -> &[Option<usize>] {
+        reset(&mut self.result, rows, None);
         let transposed = rows > cols;
         let (n, m) = if transposed {
             (cols, rows)
@@ -232,6 +258,61 @@ impl Solver {
             }
         }
     }
+}
+
+/// Matrices at least this large are split into independent blocks first.
+const SPLIT_FROM: usize = 1 << 14;
+
+/// The blocks of `cost` that share no feasible column, as (rows, feasible
+/// columns) in increasing order; `None` when it is one block (or nothing
+/// would be saved). A pair in different blocks is infeasible, so the
+/// optimum is the union of the blocks' optima.
+fn components(cost: &[f64], rows: usize, cols: usize) -> Option<Vec<(Vec<usize>, Vec<usize>)>> {
+    // Union-find over rows (0..rows) and columns (rows..rows + cols).
+    let mut parent: Vec<usize> = (0..rows + cols).collect();
+    fn find(parent: &mut [usize], mut x: usize) -> usize {
+        while parent[x] != x {
+            parent[x] = parent[parent[x]];
+            x = parent[x];
+        }
+        x
+    }
+    let mut feasible = 0usize;
+    for r in 0..rows {
+        for (c, x) in cost[r * cols..(r + 1) * cols].iter().enumerate() {
+            if x.is_finite() {
+                feasible += 1;
+                let (a, b) = (find(&mut parent, r), find(&mut parent, rows + c));
+                if a != b {
+                    parent[a.max(b)] = a.min(b);
+                }
+            }
+        }
+    }
+    let mut block_of = vec![usize::MAX; rows + cols];
+    let mut parts: Vec<(Vec<usize>, Vec<usize>)> = Vec::new();
+    for r in 0..rows {
+        let root = find(&mut parent, r);
+        if block_of[root] == usize::MAX {
+            block_of[root] = parts.len();
+            parts.push((Vec::new(), Vec::new()));
+        }
+        parts[block_of[root]].0.push(r);
+    }
+    for c in 0..cols {
+        let root = find(&mut parent, rows + c);
+        // A column no row can take belongs to no block.
+        if block_of[root] != usize::MAX {
+            parts[block_of[root]].1.push(c);
+        }
+    }
+    let largest = parts
+        .iter()
+        .map(|(r, c)| r.len() * c.len())
+        .max()
+        .unwrap_or(0);
+    // Worth it only when the blocks are much smaller than the matrix.
+    (largest * 2 <= rows * cols && feasible > 0).then_some(parts)
 }
 
 /// Clears `buf` and fills it with `len` copies of `value`, keeping capacity.
@@ -427,5 +508,38 @@ mod tests {
         );
         assert_eq!(solver.solve(&[2.0, 1.0, 3.0], 1, 3), &[Some(1)]);
         assert_eq!(solver.solve(&[2.0, 1.0, 3.0], 3, 1), &[None, Some(0), None]);
+    }
+
+    #[test]
+    fn independent_blocks_solve_as_the_whole_matrix() {
+        // Tracker-like matrices above SPLIT_FROM: rows in spatial clusters
+        // that see only their own columns, plus one miss column per row.
+        let mut rng = Lcg(11);
+        for _ in 0..20 {
+            let rows = 40 + rng.below(60);
+            let dets = 300 + rng.below(200);
+            let cols = dets + rows;
+            let clusters = 1 + rng.below(12);
+            let mut cost = vec![f64::INFINITY; rows * cols];
+            for r in 0..rows {
+                cost[r * cols + dets + r] = 0.0;
+                for c in 0..dets {
+                    if c % clusters == r % clusters && rng.uniform() < 0.3 {
+                        cost[r * cols + c] = -5.0 * rng.uniform();
+                    }
+                }
+            }
+            assert!(rows * cols >= SPLIT_FROM);
+            let split = solve(&cost, rows, cols);
+            let dense = Solver::default().solve_dense(&cost, rows, cols).to_vec();
+            let total = |a: &[Option<usize>]| -> f64 {
+                a.iter()
+                    .enumerate()
+                    .filter_map(|(r, c)| c.map(|c| cost[r * cols + c]))
+                    .sum()
+            };
+            assert!((total(&split) - total(&dense)).abs() < 1e-9);
+            assert_eq!(split, dense);
+        }
     }
 }
