@@ -19,15 +19,23 @@ use crate::io::detections::common::{check_one_path_per_camera, EmbeddingDim, Fra
 use crate::io::detections::motchallenge::{self, row_detection, ByFrame, EMBEDDING_FROM};
 use crate::model::camera::Camera;
 
-/// Opens one `.npy` file per camera (see the module documentation).
+/// Opens one `.npy` file per camera, every frame number from the first to
+/// the last (see the module documentation).
 pub fn open(paths: &[PathBuf], cameras: &[Camera]) -> Result<FrameStream> {
+    motchallenge::stream(read_all(paths, cameras)?, paths)
+}
+
+/// Opens one `.npy` file per camera: only the frames with a row in some
+/// file (a missing frame number is one in which every camera saw nobody).
+pub fn open_sparse(paths: &[PathBuf], cameras: &[Camera]) -> Result<FrameStream> {
+    motchallenge::sparse(read_all(paths, cameras)?, paths)
+}
+
+/// Every camera's file, grouped by frame, with one embedding dimension.
+fn read_all(paths: &[PathBuf], cameras: &[Camera]) -> Result<Vec<ByFrame>> {
     check_one_path_per_camera(paths, cameras, "deep_sort .npy files")?;
     let mut dim = EmbeddingDim::default();
-    let mut per_camera = Vec::with_capacity(paths.len());
-    for path in paths {
-        per_camera.push(read_file(path, &mut dim)?);
-    }
-    motchallenge::stream(per_camera, paths)
+    paths.iter().map(|p| read_file(p, &mut dim)).collect()
 }
 
 /// A 2-D array of numbers from a `.npy` file, row-major.

@@ -8,17 +8,22 @@
 //! dimension in all files of a sequence. Rows may come in any order. All
 //! rows are kept whatever their score: filtering is the tracker's job.
 //!
-//! The stream covers every frame from the smallest to the largest frame
-//! number found in any file. In this format a camera that has no row for a
-//! frame saw nobody, so every view is `Some`. Files are read whole up front:
-//! they hold at most a few thousand rows.
+//! The stream of [`open`] covers every frame from the smallest to the largest
+//! frame number found in any file. In this format a camera that has no row
+//! for a frame saw nobody, so every view is `Some`. [`open_sparse`] gives
+//! only the frames that have a row in some file: a frame number missing
+//! between two of them is a frame in which every camera saw nobody, which a
+//! consumer can fill in as far as it needs (the batch pipeline stops once the
+//! tracker is idle, so a gap of 10^15 frames costs nothing). Files are read
+//! whole up front: they hold at most a few thousand rows.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
 use crate::io::detections::common::{
-    check_box, check_embedding, check_one_path_per_camera, EmbeddingDim, FrameStream,
+    check_box, check_embedding, check_one_path_per_camera, grouped_stream, EmbeddingDim,
+    FrameStream,
 };
 use crate::io::files::{first_path, read_text};
 use crate::model::camera::Camera;
@@ -27,15 +32,44 @@ use crate::model::frame::{Detection, Frame};
 /// One camera's detections grouped by frame number.
 pub(crate) type ByFrame = BTreeMap<i64, Vec<Detection>>;
 
-/// Opens one MOTChallenge file per camera (see the module documentation).
+/// Opens one MOTChallenge file per camera, every frame number from the first
+/// to the last (see the module documentation).
 pub fn open(paths: &[PathBuf], cameras: &[Camera]) -> Result<FrameStream> {
+    stream(read_all(paths, cameras)?, paths)
+}
+
+/// Opens one MOTChallenge file per camera: only the frames with a row in
+/// some file (see the module documentation).
+pub fn open_sparse(paths: &[PathBuf], cameras: &[Camera]) -> Result<FrameStream> {
+    sparse(read_all(paths, cameras)?, paths)
+}
+
+/// Every camera's file, grouped by frame, with one embedding dimension.
+fn read_all(paths: &[PathBuf], cameras: &[Camera]) -> Result<Vec<ByFrame>> {
     check_one_path_per_camera(paths, cameras, "MOTChallenge files")?;
     let mut dim = EmbeddingDim::default();
-    let mut per_camera = Vec::with_capacity(paths.len());
-    for path in paths {
-        per_camera.push(read_file(path, &mut dim)?);
+    paths.iter().map(|p| read_file(p, &mut dim)).collect()
+}
+
+/// The frames of whole files read per camera that have a row in some file.
+pub(crate) fn sparse(per_camera: Vec<ByFrame>, paths: &[PathBuf]) -> Result<FrameStream> {
+    if per_camera.iter().all(ByFrame::is_empty) {
+        return Err(empty_sequence(paths));
     }
-    stream(per_camera, paths)
+    Ok(grouped_stream(per_camera))
+}
+
+/// The error for files without a single row.
+fn empty_sequence(paths: &[PathBuf]) -> Error {
+    let names: Vec<String> = paths.iter().map(|p| p.display().to_string()).collect();
+    Error::input(
+        first_path(paths),
+        None,
+        format!(
+            "empty sequence: no detection rows in any of {}",
+            names.join(", ")
+        ),
+    )
 }
 
 /// The frames of whole files read per camera: every frame from the first to
@@ -52,15 +86,7 @@ pub(crate) fn stream(mut per_camera: Vec<ByFrame>, paths: &[PathBuf]) -> Result<
         .max()
         .copied();
     let (Some(first), Some(last)) = (first, last) else {
-        let names: Vec<String> = paths.iter().map(|p| p.display().to_string()).collect();
-        return Err(Error::input(
-            first_path(paths),
-            None,
-            format!(
-                "empty sequence: no detection rows in any of {}",
-                names.join(", ")
-            ),
-        ));
+        return Err(empty_sequence(paths));
     };
     Ok(Box::new((first..=last).map(move |number| {
         let views = per_camera
