@@ -107,6 +107,8 @@ fn stage_ukf(c: &mut Criterion) {
             cov: KpMatrix::from_diagonal(&diag),
         },
         observed: false,
+        measured: false,
+        seen: Vec::new(),
     };
     let z = cams[0].project(&point).unwrap() + Vector2::new(3.0, -2.0);
     let r = Matrix2::identity() * (p.keypoint_std * p.keypoint_std);

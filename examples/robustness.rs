@@ -159,12 +159,12 @@ fn poses(est: &Estimates) -> Vec<PoseRow> {
                 t.keypoints
                     .iter()
                     .enumerate()
-                    .map(move |(j, &(position, observed))| PoseRow {
+                    .map(move |(j, joint)| PoseRow {
                         frame: *n,
                         id: t.id,
                         joint: j,
-                        position,
-                        observed,
+                        position: joint.map(|(p, _)| p),
+                        observed: joint.is_some_and(|(_, o)| o),
                     })
             })
         })
@@ -323,16 +323,26 @@ fn sim_mpjpe(truth: &[(i64, Vec<sim::Truth>)], est: &Estimates) -> (f64, f64) {
                 .iter()
                 .filter(|t| t.keypoints.len() == person.joints.len() && !person.joints.is_empty())
                 .map(|t| {
-                    let total: f64 = t
+                    // Joints written as missing are left out of the mean.
+                    let errors: Vec<f64> = t
                         .keypoints
                         .iter()
                         .zip(&person.joints)
-                        .map(|((p, _), q)| {
-                            ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2))
-                                .sqrt()
+                        .filter_map(|(k, q)| {
+                            let (p, _) = k.as_ref()?;
+                            Some(
+                                ((p[0] - q[0]).powi(2)
+                                    + (p[1] - q[1]).powi(2)
+                                    + (p[2] - q[2]).powi(2))
+                                .sqrt(),
+                            )
                         })
-                        .sum();
-                    total / person.joints.len() as f64
+                        .collect();
+                    if errors.is_empty() {
+                        f64::INFINITY
+                    } else {
+                        errors.iter().sum::<f64>() / errors.len() as f64
+                    }
                 })
                 .fold(f64::INFINITY, f64::min);
             if best <= 0.5 {

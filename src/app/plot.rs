@@ -42,6 +42,8 @@ pub struct PlotInput {
     pub gt: Option<Vec<BoxRow>>,
     /// Estimated poses, for the skeleton views.
     pub poses: Option<Vec<PoseRow>>,
+    /// Ground-truth poses, drawn in a panel beside the estimate's.
+    pub gt_poses: Option<Vec<PoseRow>>,
     /// The calibration: camera positions and viewing directions.
     pub cameras: Vec<Camera>,
     /// Floor area `[x0, x1, y0, y1]`, metres, drawn as a rectangle.
@@ -104,17 +106,27 @@ pub fn run(input: &PlotInput, out: &Path) -> Result<Vec<PathBuf>> {
         } else {
             input.frames.clone()
         };
+        let gt_by_frame = input.gt_poses.as_deref().map(poses_by_frame);
+        let empty = BTreeMap::new();
         for frame in frames {
-            let Some(people) = by_frame.get(&frame) else {
-                return Err(Error::config(
-                    "<command line>",
-                    "--frames",
-                    format!("frame {frame} has no poses"),
-                ));
+            let gt = gt_by_frame
+                .as_ref()
+                .map(|g| g.get(&frame).unwrap_or(&empty));
+            let people = match by_frame.get(&frame) {
+                Some(people) => people,
+                // With ground truth, an estimate without poses is a picture too.
+                None if gt.is_some_and(|g| !g.is_empty()) => &empty,
+                None => {
+                    return Err(Error::config(
+                        "<command line>",
+                        "--frames",
+                        format!("frame {frame} has no poses"),
+                    ))
+                }
             };
             save(
                 format!("skeleton_{frame}.svg"),
-                skeleton_svg(frame, people)?,
+                skeleton_svg(frame, people, gt)?,
             )?;
         }
     }
@@ -499,75 +511,125 @@ fn oblique(p: [f64; 3]) -> (f64, f64) {
     (p[0] + k * p[1], p[2] + k * p[1])
 }
 
-/// The limbs to draw for a person with `count` joints.
+/// The limbs to draw for a person with `count` joints: BODY_25, COCO 17 and
+/// the 15 Shelf ground-truth joints (its scored limbs, plus shoulders and
+/// hips to the neck and pelvis so the body reads as one).
 fn limbs_for(count: usize) -> Vec<(usize, usize)> {
     match count {
         25 => Skeleton::body25().limbs,
         17 => Skeleton::coco17().limbs,
+        15 => crate::eval::pose::LIMBS
+            .iter()
+            .map(|&(_, a, b)| (a, b))
+            .chain([(12, 8), (12, 9), (14, 2), (14, 3)])
+            .collect(),
         _ => Vec::new(),
     }
 }
 
-/// One frame's skeletons, each person in its id's colour.
-pub fn skeleton_svg(frame: i64, people: &BTreeMap<u64, Vec<PoseRow>>) -> Result<String> {
-    let (w, h) = (700u32, 700u32);
-    let points: Vec<(f64, f64)> = people
-        .values()
-        .flatten()
-        .map(|p| oblique(p.position))
+/// The drawn (projected) joints of a person, by joint index; `None` for a
+/// joint written as missing.
+fn drawn_joints(joints: &[PoseRow]) -> Vec<Option<(f64, f64)>> {
+    let count = joints.iter().map(|p| p.joint + 1).max().unwrap_or(0);
+    let mut at = vec![None; count];
+    for p in joints {
+        at[p.joint] = p.position.map(oblique);
+    }
+    at
+}
+
+/// One frame's skeletons, each person in its id's colour with an id legend;
+/// with `gt`, the ground truth in a panel on the left and the estimate on
+/// the right, on the same axes. Filled joints were observed (triangulated),
+/// hollow ones not; joints written as missing are not drawn.
+pub fn skeleton_svg(
+    frame: i64,
+    people: &BTreeMap<u64, Vec<PoseRow>>,
+    gt: Option<&BTreeMap<u64, Vec<PoseRow>>>,
+) -> Result<String> {
+    let panels: Vec<(String, &BTreeMap<u64, Vec<PoseRow>>)> = match gt {
+        Some(gt) => vec![
+            (format!("ground truth: {} people", gt.len()), gt),
+            (format!("estimate: {} poses", people.len()), people),
+        ],
+        None => vec![(format!("{} poses", people.len()), people)],
+    };
+    let (pw, h) = (700u32, 700u32);
+    let w = pw * panels.len() as u32;
+    let points: Vec<(f64, f64)> = panels
+        .iter()
+        .flat_map(|(_, p)| p.values().flatten())
+        .filter_map(|p| p.position.map(oblique))
         .collect();
-    let ([x0, x1], [y0, y1]) = equal_aspect(&points, (w - 80) as f64, (h - 90) as f64);
+    let ([x0, x1], [y0, y1]) = equal_aspect(&points, (pw - 80) as f64, (h - 120) as f64);
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area();
         root.fill(&WHITE).map_err(draw_error)?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(
-                format!("Frame {frame}: 3D poses (oblique view)"),
-                ("sans-serif", 18),
+        let root = root
+            .titled(
+                &format!("Frame {frame}: 3D poses (oblique view)"),
+                ("sans-serif", 20),
             )
-            .margin(10)
-            .x_label_area_size(35)
-            .y_label_area_size(45)
-            .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(draw_error)?;
-        chart
-            .configure_mesh()
-            .x_desc("x + y/(2√2) (m)")
-            .y_desc("z + y/(2√2) (m)")
-            .light_line_style(WHITE.mix(0.0))
-            .label_style(("sans-serif", LABEL_SIZE))
-            .axis_desc_style(("sans-serif", LABEL_SIZE))
-            .draw()
-            .map_err(draw_error)?;
-        for (&id, joints) in people {
-            let colour = id_colour(id);
-            let count = joints.iter().map(|p| p.joint + 1).max().unwrap_or(0);
-            let mut at = vec![None; count];
-            for p in joints {
-                at[p.joint] = Some(oblique(p.position));
-            }
-            for (a, b) in limbs_for(count) {
-                if let (Some(Some(pa)), Some(Some(pb))) = (at.get(a), at.get(b)) {
-                    chart
-                        .draw_series(std::iter::once(PathElement::new(
-                            vec![*pa, *pb],
-                            ShapeStyle::from(colour).stroke_width(2),
-                        )))
-                        .map_err(draw_error)?;
-                }
-            }
-            chart
-                .draw_series(joints.iter().map(|p| {
-                    let style = if p.observed {
-                        colour.filled()
-                    } else {
-                        // Predicted joints are hollow: they were not seen.
-                        ShapeStyle::from(colour).stroke_width(1)
-                    };
-                    Circle::new(oblique(p.position), 3, style)
-                }))
+        let areas = root.split_evenly((1, panels.len()));
+        for ((title, people), area) in panels.iter().zip(&areas) {
+            let mut chart = ChartBuilder::on(area)
+                .caption(title, ("sans-serif", 17))
+                .margin(10)
+                .x_label_area_size(35)
+                .y_label_area_size(45)
+                .build_cartesian_2d(x0..x1, y0..y1)
                 .map_err(draw_error)?;
+            chart
+                .configure_mesh()
+                .x_desc("x + y/(2√2) (m)")
+                .y_desc("z + y/(2√2) (m)")
+                .light_line_style(WHITE.mix(0.0))
+                .label_style(("sans-serif", LABEL_SIZE))
+                .axis_desc_style(("sans-serif", LABEL_SIZE))
+                .draw()
+                .map_err(draw_error)?;
+            for (&id, joints) in people.iter() {
+                let colour = id_colour(id);
+                let at = drawn_joints(joints);
+                let limbs: Vec<PathElement<(f64, f64)>> = limbs_for(at.len())
+                    .into_iter()
+                    .filter_map(|(a, b)| Some(vec![(*at.get(a)?)?, (*at.get(b)?)?]))
+                    .map(|line| PathElement::new(line, ShapeStyle::from(colour).stroke_width(2)))
+                    .collect();
+                chart
+                    .draw_series(limbs)
+                    .map_err(draw_error)?
+                    .label(format!("id {id}"))
+                    .legend(move |(x, y)| {
+                        PathElement::new(
+                            vec![(x, y), (x + 20, y)],
+                            ShapeStyle::from(colour).stroke_width(3),
+                        )
+                    });
+                chart
+                    .draw_series(joints.iter().filter_map(|p| {
+                        let style = if p.observed {
+                            colour.filled()
+                        } else {
+                            // Joints not observed are hollow.
+                            ShapeStyle::from(colour).stroke_width(1)
+                        };
+                        Some(Circle::new(oblique(p.position?), 3, style))
+                    }))
+                    .map_err(draw_error)?;
+            }
+            if !people.is_empty() {
+                chart
+                    .configure_series_labels()
+                    .position(SeriesLabelPosition::UpperRight)
+                    .background_style(WHITE.mix(0.85))
+                    .border_style(BLACK.mix(0.4))
+                    .label_font(("sans-serif", 14))
+                    .draw()
+                    .map_err(draw_error)?;
+            }
         }
         root.present().map_err(draw_error)?;
     }
@@ -637,5 +699,38 @@ mod tests {
             .count();
         // Two series and their two legend samples.
         assert_eq!(n, 4, "{svg}");
+    }
+
+    #[test]
+    fn skeleton_view_puts_ground_truth_beside_the_estimate_with_ids() {
+        let person = |frame, id, x: f64, joints: usize| -> Vec<PoseRow> {
+            (0..joints)
+                .map(|j| PoseRow {
+                    frame,
+                    id,
+                    joint: j,
+                    // Joint 3 is missing: it must not be drawn.
+                    position: (j != 3).then_some([x, 0.0, 0.1 * j as f64]),
+                    observed: j % 2 == 0,
+                })
+                .collect()
+        };
+        let est: BTreeMap<u64, Vec<PoseRow>> = [(7, person(1, 7, 0.0, 25))].into();
+        let gt: BTreeMap<u64, Vec<PoseRow>> =
+            [(0, person(1, 0, 0.1, 15)), (2, person(1, 2, 1.0, 15))].into();
+        let svg = skeleton_svg(1, &est, Some(&gt)).unwrap();
+        for text in [
+            "ground truth: 2 people",
+            "estimate: 1 poses",
+            "id 7",
+            "id 0",
+            "id 2",
+        ] {
+            assert!(svg.contains(text), "{text}");
+        }
+        // 24 joints of the estimate and 2 x 14 of the ground truth.
+        assert_eq!(svg.matches("<circle").count(), 24 + 28);
+        let alone = skeleton_svg(1, &est, None).unwrap();
+        assert!(alone.contains("id 7") && !alone.contains("ground truth"));
     }
 }

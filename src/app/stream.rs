@@ -57,8 +57,8 @@ struct TrackLine<'a> {
     centre: &'a [f64; 3],
     half: &'a [f64; 3],
     /// `[x, y, z, observed]` with `observed` 1 or 0, so every entry is a
-    /// plain number array.
-    keypoints: Vec<[f64; 4]>,
+    /// plain number array; `null` for a joint no camera measured recently.
+    keypoints: Vec<Option<[f64; 4]>>,
 }
 
 impl<'a> TrackLine<'a> {
@@ -70,7 +70,7 @@ impl<'a> TrackLine<'a> {
             keypoints: e
                 .keypoints
                 .iter()
-                .map(|&([x, y, z], seen)| [x, y, z, f64::from(u8::from(seen))])
+                .map(|joint| joint.map(|([x, y, z], seen)| [x, y, z, f64::from(u8::from(seen))]))
                 .collect(),
         }
     }

@@ -277,6 +277,10 @@ pub struct PlotArgs {
     /// Poses `frame,id,joint,x,y,z[,observed]`, for skeleton views.
     #[arg(long, value_name = "FILE")]
     pub poses: Option<PathBuf>,
+    /// Ground-truth poses (e.g. Shelf's `gt_pose3d.csv`), drawn beside the
+    /// estimate in each skeleton view.
+    #[arg(long, value_name = "FILE", requires = "poses")]
+    pub gt_poses: Option<PathBuf>,
     /// Calibration: camera positions and viewing directions.
     #[arg(long, value_name = "FILE")]
     pub cameras: PathBuf,

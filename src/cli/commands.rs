@@ -372,6 +372,7 @@ pub fn plot(args: &PlotArgs) -> Result<()> {
         tracks: mot::read_boxes(&args.tracks)?,
         gt: args.gt.as_deref().map(mot::read_boxes).transpose()?,
         poses: args.poses.as_deref().map(pose::read_poses).transpose()?,
+        gt_poses: args.gt_poses.as_deref().map(pose::read_poses).transpose()?,
         cameras: track::io::load_cameras(&args.cameras)?,
         area,
         frames: args.frames.clone(),

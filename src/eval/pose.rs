@@ -91,8 +91,9 @@ pub struct PoseRow {
     pub id: u64,
     /// Joint index in the file's convention.
     pub joint: usize,
-    /// Position, metres.
-    pub position: Point,
+    /// Position, metres; `None` for an estimated joint written as missing
+    /// (empty `x,y,z`): such a joint is not scored, as if it were left out.
+    pub position: Option<Point>,
     /// False when the estimate marks the joint as predicted, not observed;
     /// true for ground truth and when the column is absent.
     pub observed: bool,
@@ -300,11 +301,17 @@ impl Layout {
             frame: at(0).integer()?,
             id: at(1).unsigned()?,
             joint,
-            position: [
-                at(xyz).finite()?,
-                at(xyz + 1).finite()?,
-                at(xyz + 2).finite()?,
-            ],
+            position: if self != Layout::GroundTruth
+                && fields[xyz..xyz + 3].iter().all(|f| f.is_empty())
+            {
+                None
+            } else {
+                Some([
+                    at(xyz).finite()?,
+                    at(xyz + 1).finite()?,
+                    at(xyz + 2).finite()?,
+                ])
+            },
             observed: true,
         };
         if self == (Layout::Estimate { observed: true }) {
@@ -783,7 +790,7 @@ fn group(rows: &[PoseRow], len: usize) -> BTreeMap<(i64, u64), Grouped> {
     for r in rows.iter().filter(|r| r.joint < len) {
         poses
             .entry((r.frame, r.id))
-            .or_insert_with(|| vec![None; len])[r.joint] = Some((r.position, r.observed));
+            .or_insert_with(|| vec![None; len])[r.joint] = r.position.map(|p| (p, r.observed));
     }
     poses
         .into_iter()
@@ -980,7 +987,7 @@ mod tests {
                 frame,
                 id,
                 joint,
-                position,
+                position: Some(position),
                 observed: true,
             })
             .collect()
@@ -1186,7 +1193,7 @@ mod tests {
         };
         let ok = write("ok.csv", "frame,id,joint,x,y,z,observed\n3,1,0,1,2,3,0\n");
         let r = read_poses(&ok).unwrap();
-        assert_eq!(r[0].position, [1.0, 2.0, 3.0]);
+        assert_eq!(r[0].position, Some([1.0, 2.0, 3.0]));
         assert!(!r[0].observed);
         let cases = [
             ("hdr.csv", "frame,x\n", ":1:"),
@@ -1207,6 +1214,45 @@ mod tests {
             let p = write(name, text);
             let err = read_poses(&p).unwrap_err().to_string();
             assert!(err.contains(what) && err.contains(name), "{name}: {err}");
+            std::fs::remove_file(p).ok();
+        }
+        std::fs::remove_file(ok).ok();
+    }
+
+    #[test]
+    fn missing_joints_are_read_and_left_out_of_the_scores() {
+        let dir = std::env::temp_dir();
+        let write = |name: &str, text: &str| {
+            let p = dir.join(format!("track-pose-{}-{name}", std::process::id()));
+            std::fs::write(&p, text).unwrap();
+            p
+        };
+        let ok = write(
+            "missing.csv",
+            "frame,id,joint,x,y,z,observed\n3,1,0,1,2,3,1\n3,1,1,,,,0\n3,1,2,1,2,2,0\n",
+        );
+        let r = read_poses(&ok).unwrap();
+        assert_eq!(r.len(), 3);
+        assert_eq!(r[1].position, None);
+        // The joint count still sees the missing joint.
+        assert_eq!(joint_count(&r), 3);
+        let (pose, observed) = group(&r, 3).remove(&(3, 1)).unwrap();
+        assert_eq!(
+            pose,
+            vec![Some([1.0, 2.0, 3.0]), None, Some([1.0, 2.0, 2.0])]
+        );
+        assert_eq!(observed, 1);
+        // Only a whole position may be empty, and only in estimates.
+        for (name, text) in [
+            ("part.csv", "frame,id,joint,x,y,z\n3,1,0,1,,3\n"),
+            (
+                "gtmiss.csv",
+                "frame,actor,joint,name,x,y,z\n3,1,0,right_ankle,,,\n",
+            ),
+        ] {
+            let p = write(name, text);
+            let err = read_poses(&p).unwrap_err().to_string();
+            assert!(err.contains("not a number"), "{name}: {err}");
             std::fs::remove_file(p).ok();
         }
         std::fs::remove_file(ok).ok();

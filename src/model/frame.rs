@@ -42,7 +42,10 @@ pub struct TrackEstimate {
     pub centre: [f64; 3],
     /// Ellipsoid half-lengths in metres.
     pub half: [f64; 3],
-    /// 3D keypoints `(position, observed)`: `observed` is false for joints
-    /// that were never measured and still sit where the template put them.
-    pub keypoints: Vec<([f64; 3], bool)>,
+    /// 3D keypoints in the skeleton's order, `(position, triangulated)`;
+    /// `None` for a joint no camera measured recently (its position would be
+    /// the motion model's or the template's guess, not a measurement), and
+    /// `triangulated` true when enough cameras measured it recently to fix
+    /// it in 3D (see `TrackerParams::joint_min_cameras`).
+    pub keypoints: Vec<Option<([f64; 3], bool)>>,
 }

@@ -56,6 +56,8 @@ fn new_keypoint(position: Vector3<f64>, pos_std: f64, vel_std: f64, observed: bo
     Keypoint {
         state: Gaussian { mean, cov },
         observed,
+        measured: false,
+        seen: Vec::new(),
     }
 }
 
@@ -83,7 +85,8 @@ pub fn initial_keypoints(
                 .collect();
             match triangulate(&seen) {
                 Some(x) if within_reach(&x, &centre, half_z) => {
-                    new_keypoint(x, p.triangulated_std, p.vel_std, true)
+                    let std = p.triangulated_std.max(reprojection_spread(&seen, &x));
+                    new_keypoint(x, std, p.vel_std, true)
                 }
                 _ => new_keypoint(template, p.template_std, p.vel_std, false),
             }
@@ -91,10 +94,74 @@ pub fn initial_keypoints(
         .collect()
 }
 
+/// How far apart, in metres at the point, the views of a triangulation
+/// disagree: the root mean square over the views of the reprojection error
+/// of `x`, each converted to metres at `x`'s distance from that camera.
+/// Views of one joint agree to a few pixels (millimetres to a centimetre);
+/// views that mix two joints or two people disagree by decimetres, and
+/// then the triangulated point must not start as certain as a good one,
+/// or it resists the measurements that would correct it.
+fn reprojection_spread(views: &[(&Camera, Vector2<f64>)], x: &Vector3<f64>) -> f64 {
+    const STEP: f64 = 0.01;
+    let mut sum = 0.0;
+    for (cam, z) in views {
+        let Some(u) = cam.project(x) else {
+            return f64::INFINITY;
+        };
+        // Pixels per metre at x: a small step across the optical axis.
+        let axis = cam.axis();
+        let across = axis.cross(&Vector3::z());
+        let across = if across.norm() > 1e-6 {
+            across.normalize()
+        } else {
+            Vector3::x()
+        };
+        let Some(v) = cam.project(&(x + across * STEP)) else {
+            return f64::INFINITY;
+        };
+        let pixels_per_metre = (v - u).norm() / STEP;
+        if pixels_per_metre.is_nan() || pixels_per_metre <= 0.0 {
+            return f64::INFINITY;
+        }
+        sum += ((u - z).norm() / pixels_per_metre).powi(2);
+    }
+    (sum / views.len() as f64).sqrt()
+}
+
 /// Whether a point is plausibly part of a body centred at `centre`.
 fn within_reach(x: &Vector3<f64>, centre: &Vector3<f64>, half_z: f64) -> bool {
     let d = x - centre;
     d.x.hypot(d.y) < 1.2 && d.z.abs() < 1.5 * half_z + 0.3
+}
+
+/// The joints of `track` as output: a joint no camera measured in frame
+/// `since` or later is `None` (its position is only the motion model's and
+/// the body prior's guess); the others carry whether at least `min_cameras`
+/// distinct cameras measured them since then (triangulated).
+pub fn output_joints(
+    track: &Track,
+    since: i64,
+    min_cameras: usize,
+) -> Vec<Option<([f64; 3], bool)>> {
+    track
+        .keypoints
+        .iter()
+        .map(|k| {
+            let cameras = k.cameras_since(since);
+            (cameras > 0).then(|| {
+                let p = k.position();
+                ([p.x, p.y, p.z], cameras >= min_cameras)
+            })
+        })
+        .collect()
+}
+
+/// The emission rule for a track with keypoints: at least `min_joints` of
+/// its output joints triangulated. A track without keypoints (boxes only)
+/// always passes.
+pub fn enough_joints(joints: &[Option<([f64; 3], bool)>], min_joints: usize) -> bool {
+    let triangulated = joints.iter().flatten().filter(|(_, t)| *t).count();
+    joints.is_empty() || triangulated >= min_joints
 }
 
 /// Applies the body prior to every keypoint of `track` (see the module doc):
@@ -208,5 +275,55 @@ mod tests {
         let before = t.keypoints[4].position();
         apply_body_prior(&mut t, &sk, &params());
         assert!((t.keypoints[4].position() - before).norm() < 0.001);
+    }
+
+    #[test]
+    fn only_recently_measured_joints_are_output_and_two_views_triangulate() {
+        let sk = Skeleton::body25();
+        let mut t = track(&sk);
+        // Joint 0: cameras 0 and 2 in frames 9 and 10; joint 1: camera 1
+        // only; joint 2: two cameras, but in frame 5; the rest never.
+        t.keypoints[0].seen_by(0, 9);
+        t.keypoints[0].seen_by(2, 10);
+        t.keypoints[1].seen_by(1, 10);
+        t.keypoints[2].seen_by(0, 5);
+        t.keypoints[2].seen_by(1, 5);
+        let joints = output_joints(&t, 8, 2);
+        assert!(matches!(joints[0], Some((_, true))));
+        assert!(matches!(joints[1], Some((_, false))));
+        assert_eq!(joints[2], None);
+        assert!(joints[3..].iter().all(Option::is_none));
+        assert!(enough_joints(&joints, 1));
+        assert!(!enough_joints(&joints, 2));
+        // Boxes only: nothing to check.
+        assert!(enough_joints(&[], 9));
+    }
+
+    #[test]
+    fn a_triangulation_whose_views_disagree_starts_uncertain() {
+        use crate::model::camera::Camera;
+        let k = Matrix3::new(1000.0, 0.0, 640.0, 0.0, 1000.0, 360.0, 0.0, 0.0, 1.0);
+        let cam = |c: Vector3<f64>| {
+            let z = (Vector3::new(0.0, 0.0, 1.0) - c).normalize();
+            let x = z.cross(&Vector3::z()).normalize();
+            let y = z.cross(&x);
+            let r = Matrix3::from_rows(&[x.transpose(), y.transpose(), z.transpose()]);
+            Camera::from_krt("c", 1280.0, 720.0, &k, &r, &(-(r * c))).unwrap()
+        };
+        let (a, b) = (
+            cam(Vector3::new(-4.0, 0.0, 2.0)),
+            cam(Vector3::new(0.0, -4.0, 2.0)),
+        );
+        let x = Vector3::new(0.1, 0.1, 1.0);
+        let good = [(&a, a.project(&x).unwrap()), (&b, b.project(&x).unwrap())];
+        let bad = [
+            (&a, a.project(&x).unwrap()),
+            (&b, b.project(&(x + Vector3::new(0.4, 0.0, 0.0))).unwrap()),
+        ];
+        let spread =
+            |v: &[(&Camera, Vector2<f64>)]| reprojection_spread(v, &triangulate(v).unwrap());
+        assert!(spread(&good) < 1e-6, "{}", spread(&good));
+        // One view 0.4 m off: the rays miss each other by centimetres.
+        assert!(spread(&bad) > 0.02, "{}", spread(&bad));
     }
 }

@@ -145,6 +145,33 @@ pub struct TrackerParams {
     /// person, whatever their boxes say. Default 0.25 (Shelf: 4.1 tracks
     /// output per frame without it, 3.6 with it, PCP unchanged).
     pub duplicate_keypoint_distance: f64,
+    /// View duplicates (tracks with keypoints): a track each of whose recent
+    /// views shows another track's body, the two tracks' recently measured
+    /// joints projecting within this share of the person's image height on
+    /// average (at least as many shared joints per view as a pose needs
+    /// triangulated, `pose_min_joint_share`), is that
+    /// body seen at a wrong depth; the track with fewer triangulated joints
+    /// goes. Default 0.1 (a tenth of a person's height: a hand's length),
+    /// far more than the few pixels of keypoint noise and far less than the
+    /// offset between two people side by side. 0 switches it off.
+    pub duplicate_view_fraction: f64,
+    /// A joint is supported by the cameras that measured it in the last
+    /// this many seconds (at least the current frame). Default 0.1: joints
+    /// accelerate with std `accel_keypoint` = 20 m/s^2, so a position fixed
+    /// by a triangulation is about 1/2 a t^2 = 0.1 m stale after 0.1 s, the
+    /// size of a joint; older measurements no longer fix it.
+    pub joint_support_seconds: f64,
+    /// Cameras a joint needs in that window to count as triangulated (fixed
+    /// in 3D, and `observed` = 1 in the poses). Default 2: one view fixes a
+    /// ray, not a point.
+    pub joint_min_cameras: usize,
+    /// A track with keypoints is output only when at least this share of
+    /// its skeleton's joints (rounded up) is triangulated. Default 1/3
+    /// (9 of BODY_25's 25 joints, 6 of COCO's 17): an upper body seen by two
+    /// cameras passes (13 of BODY_25's joints), a stray limb or a face
+    /// (3-6 joints) does not, nor does a track that only one camera keeps
+    /// alive, which has no triangulated joints at all.
+    pub pose_min_joint_share: f64,
     /// Unscented transform alpha. Default 1.
     pub ut_alpha: f64,
     /// Unscented transform beta. Default 2.
@@ -195,6 +222,10 @@ impl Default for TrackerParams {
             max_missed_seconds: 6.0,
             duplicate_iou: 0.7,
             duplicate_keypoint_distance: 0.25,
+            duplicate_view_fraction: 0.1,
+            joint_support_seconds: 0.1,
+            joint_min_cameras: 2,
+            pose_min_joint_share: 1.0 / 3.0,
             ut_alpha: 1.0,
             ut_beta: 2.0,
             ut_kappa: 2.0,
@@ -242,6 +273,8 @@ impl TrackerParams {
             ),
             ("tau_g_sigmas", self.tau_g_sigmas),
             ("max_missed_seconds", self.max_missed_seconds),
+            ("joint_support_seconds", self.joint_support_seconds),
+            ("duplicate_view_fraction", self.duplicate_view_fraction),
             ("ut_beta", self.ut_beta),
             ("ut_kappa", self.ut_kappa),
         ];
@@ -258,6 +291,7 @@ impl TrackerParams {
             ("birth_min_score", self.birth_min_score),
             ("birth_min_fraction", self.birth_min_fraction),
             ("duplicate_iou", self.duplicate_iou),
+            ("pose_min_joint_share", self.pose_min_joint_share),
         ];
         for (k, v) in unit {
             if !(0.0..=1.0).contains(&v) {
@@ -280,6 +314,9 @@ impl TrackerParams {
                 "p_detect_min".into(),
                 format!("must not exceed p_detect ({})", self.p_detect),
             ));
+        }
+        if self.joint_min_cameras == 0 {
+            return Err(("joint_min_cameras".into(), "must be at least 1".into()));
         }
         if self.birth_min_cameras == 0 {
             return Err(("birth_min_cameras".into(), "must be at least 1".into()));
@@ -355,6 +392,19 @@ impl TrackerParams {
             vel_std: self.keypoint_vel_std,
             body_std: self.keypoint_body_std,
         }
+    }
+
+    /// Frames a joint's support reaches back: the current frame and the
+    /// ones within `joint_support_seconds`.
+    pub fn joint_support_frames(&self) -> i64 {
+        ((self.joint_support_seconds * self.fps).round() as i64).max(1)
+    }
+
+    /// Triangulated joints a pose of `joints` joints needs to be output.
+    pub fn pose_min_joints(&self, joints: usize) -> usize {
+        ((self.pose_min_joint_share * joints as f64) - 1e-9)
+            .ceil()
+            .max(0.0) as usize
     }
 
     /// Prior of a newborn track.

@@ -65,12 +65,35 @@ pub struct Keypoint {
     pub state: Gaussian<KP_DIM>,
     /// Whether any camera has ever measured it (else it is the template's).
     pub observed: bool,
+    /// Set by a measurement update, cleared when the tracker files it under
+    /// its camera in `seen`.
+    pub measured: bool,
+    /// Per camera (calibration order), the last frame in which that camera
+    /// measured this keypoint; shorter than the camera list (or
+    /// [`NEVER_SEEN`]) for cameras that never did.
+    pub seen: Vec<i64>,
 }
+
+/// The frame number of "never" in [`Keypoint::seen`].
+pub const NEVER_SEEN: i64 = i64::MIN;
 
 impl Keypoint {
     /// Position of the keypoint.
     pub fn position(&self) -> Vector3<f64> {
         self.state.mean.fixed_rows::<3>(0).into_owned()
+    }
+
+    /// Files a measurement by `camera` in `frame`.
+    pub fn seen_by(&mut self, camera: usize, frame: i64) {
+        if self.seen.len() <= camera {
+            self.seen.resize(camera + 1, NEVER_SEEN);
+        }
+        self.seen[camera] = frame;
+    }
+
+    /// Distinct cameras that measured this keypoint in frame `since` or later.
+    pub fn cameras_since(&self, since: i64) -> usize {
+        self.seen.iter().filter(|&&f| f >= since).count()
     }
 }
 

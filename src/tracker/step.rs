@@ -9,8 +9,12 @@ use crate::tracker::associate::{
     associate, box_innovation, candidates, AssocParams, AssocScratch, Association, Candidate, Match,
 };
 use crate::tracker::birth::{distinct_cameras, mean_shift, one_per_camera, BirthPoint, BirthPrior};
-use crate::tracker::keypoints::{apply_body_prior, initial_keypoints, KeypointInit};
-use crate::tracker::lifecycle::{delete_lost, remove_duplicates};
+use crate::tracker::keypoints::{
+    apply_body_prior, enough_joints, initial_keypoints, output_joints, KeypointInit,
+};
+use crate::tracker::lifecycle::{
+    delete_lost, merge_view_duplicates, remove_duplicates, ViewDuplicates,
+};
 use crate::tracker::measurement::BoxSigmaPoints;
 use crate::tracker::motion::{shape_jump, MotionModel};
 use crate::tracker::params::TrackerParams;
@@ -139,6 +143,8 @@ pub struct Tracker {
     scratch: Vec<AssocScratch>,
     max_misses: usize,
     next_id: u64,
+    /// Number of the frame being processed.
+    frame: i64,
     stats: Stats,
 }
 
@@ -168,6 +174,7 @@ impl Tracker {
             scratch: Vec::new(),
             max_misses: (params.max_missed_seconds * params.fps).round() as usize,
             next_id: 1,
+            frame: 0,
             stats: Stats::default(),
         }
     }
@@ -197,6 +204,7 @@ impl Tracker {
     /// tracks, sorted by id. Call it for every frame, even an empty one.
     pub fn step(&mut self, frame: &Frame) -> Vec<TrackEstimate> {
         self.stats.frames += 1;
+        self.frame = frame.number;
         self.predict();
         let views = self.candidates(frame);
         let (detected, births) = self.associate_and_update(&views);
@@ -276,15 +284,34 @@ impl Tracker {
     /// Deletes lost tracks and duplicates, counting both.
     fn retire(&mut self) {
         let before = self.tracks.len();
+        let since = self.support_since();
         delete_lost(&mut self.tracks, self.max_misses);
         let lost = before - self.tracks.len();
         remove_duplicates(
             &mut self.tracks,
             self.params.duplicate_iou,
             self.params.duplicate_keypoint_distance,
+            since,
         );
+        if self.params.duplicate_view_fraction > 0.0 && self.skeleton.is_some() {
+            let p = ViewDuplicates {
+                since,
+                min_cameras: self.params.joint_min_cameras,
+                min_shared: self
+                    .params
+                    .pose_min_joints(self.skeleton.as_ref().map_or(0, |s| s.template.len())),
+                fraction: self.params.duplicate_view_fraction,
+            };
+            merge_view_duplicates(&mut self.tracks, &self.cameras, &p);
+        }
         self.stats.tracks_deleted_lost += lost;
         self.stats.tracks_deleted_duplicate += before - lost - self.tracks.len();
+    }
+
+    /// First frame of the window in which a joint's measurements count as
+    /// support (`joint_support_seconds`).
+    fn support_since(&self) -> i64 {
+        self.frame - self.params.joint_support_frames() + 1
     }
 
     fn predict(&mut self) {
@@ -411,8 +438,10 @@ impl Tracker {
             assoc,
             keypoint,
             stats,
+            frame,
             ..
         } = self;
+        let frame = *frame;
         let by_track = group_by_track(pending, tracks.len());
         let one = |(t, track): (usize, &mut Track)| -> usize {
             let mut gated = 0;
@@ -436,6 +465,10 @@ impl Tracker {
                     }
                 }
                 gated += update_keypoints(track, camera, u.candidate.det, kp_weights, keypoint);
+                for kp in track.keypoints.iter_mut().filter(|kp| kp.measured) {
+                    kp.measured = false;
+                    kp.seen_by(u.camera, frame);
+                }
             }
             gated
         };
@@ -539,7 +572,22 @@ impl Tracker {
         let keypoints = match &self.skeleton {
             Some(sk) => {
                 let dets: Vec<_> = detections.iter().map(|(cam, c)| (*cam, c.det)).collect();
-                initial_keypoints(sk, &kin.mean, &dets, &self.kp_init)
+                let mut keypoints = initial_keypoints(sk, &kin.mean, &dets, &self.kp_init);
+                // A triangulated joint was measured by every chosen camera
+                // that found it.
+                let min = self.kp_init.min_score;
+                for (j, kp) in keypoints.iter_mut().enumerate().filter(|(_, k)| k.observed) {
+                    for p in chosen {
+                        let found = views[p.camera]
+                            .as_ref()
+                            .and_then(|v| v[p.candidate].det.keypoints.get(j))
+                            .is_some_and(|k| k[2] >= min && k[2] > 0.0);
+                        if found {
+                            kp.seen_by(p.camera, self.frame);
+                        }
+                    }
+                }
+                keypoints
             }
             None => Vec::new(),
         };
@@ -593,26 +641,27 @@ impl Tracker {
             .map(|(i, _)| i)
     }
 
+    /// The estimates of this frame: active tracks, and with keypoints only
+    /// those with enough triangulated joints ([`enough_joints`]), their
+    /// joints as [`output_joints`] gives them; sorted by id.
     fn estimates(&self) -> Vec<TrackEstimate> {
+        let since = self.support_since();
         let mut out: Vec<TrackEstimate> = self
             .tracks
             .iter()
             .filter(|t| t.is_active())
-            .map(|t| {
+            .filter_map(|t| {
+                let keypoints = output_joints(t, since, self.params.joint_min_cameras);
+                if !enough_joints(&keypoints, self.params.pose_min_joints(keypoints.len())) {
+                    return None;
+                }
                 let (c, h) = (t.kin.centre(), t.kin.half_axes());
-                TrackEstimate {
+                Some(TrackEstimate {
                     id: t.id,
                     centre: [c.x, c.y, c.z],
                     half: [h.x, h.y, h.z],
-                    keypoints: t
-                        .keypoints
-                        .iter()
-                        .map(|k| {
-                            let p = k.position();
-                            ([p.x, p.y, p.z], k.observed)
-                        })
-                        .collect(),
-                }
+                    keypoints,
+                })
             })
             .collect();
         out.sort_by_key(|e| e.id);

@@ -67,6 +67,7 @@ pub fn update_keypoint(
     }
     ukf_update(&mut kp.state, &inn, &z);
     kp.observed = true;
+    kp.measured = true;
     true
 }
 
@@ -124,6 +125,8 @@ mod tests {
                 cov: KpMatrix::identity() * 0.25,
             },
             observed: false,
+            measured: false,
+            seen: Vec::new(),
         };
         let w = Weights::new(6, &UtParams::default());
         let r = Matrix2::identity() * 4.0;
@@ -179,6 +182,8 @@ mod tests {
                 cov: KpMatrix::identity() * 0.01,
             },
             observed: false,
+            measured: false,
+            seen: Vec::new(),
         };
         let before = kp.state.clone();
         let w = Weights::new(6, &UtParams::default());

@@ -492,7 +492,11 @@ fn mot_and_easymocap_exports() {
         id,
         centre: [1.0, 2.0, 0.9],
         half: [0.3, 0.3, 0.9],
-        keypoints: vec![([1.0, 2.0, 1.7], true), ([1.0, 2.0, 0.1], false)],
+        keypoints: vec![
+            Some(([1.0, 2.0, 1.7], true)),
+            Some(([1.0, 2.0, 0.1], false)),
+            None,
+        ],
     };
     let kp_dir = dir.join("keypoints3d");
     std::fs::create_dir_all(&kp_dir).unwrap();
@@ -522,6 +526,11 @@ fn mot_and_easymocap_exports() {
         serde_json::json!([1.0, 2.0, 0.1, 0.0])
     );
     assert_eq!(v[1]["keypoints3d"][0][3], 1.0);
+    // A joint no camera measured recently is EasyMocap's "no joint".
+    assert_eq!(
+        v[0]["keypoints3d"][2],
+        serde_json::json!([0.0, 0.0, 0.0, 0.0])
+    );
     assert_eq!(
         std::fs::read_to_string(kp_dir.join("000009.json")).unwrap(),
         "[]"
@@ -680,10 +689,12 @@ fn assert_same_tracks(
                 "{what}"
             );
             for (ka, kb) in ea.keypoints.iter().zip(&eb.keypoints) {
-                assert!(
-                    near(&ka.0, &kb.0) && ka.1 == kb.1,
-                    "{what}: keypoints differ"
-                );
+                let same = match (ka, kb) {
+                    (Some(a), Some(b)) => near(&a.0, &b.0) && a.1 == b.1,
+                    (None, None) => true,
+                    _ => false,
+                };
+                assert!(same, "{what}: keypoints differ");
             }
         }
     }

@@ -56,7 +56,12 @@ fn check_estimate(frame: i64, e: &TrackEstimate) {
         e.id,
         e.half
     );
-    for (j, (p, _)) in e.keypoints.iter().enumerate() {
+    for (j, (p, _)) in e
+        .keypoints
+        .iter()
+        .enumerate()
+        .filter_map(|(j, k)| Some((j, k.as_ref()?)))
+    {
         assert!(
             finite(p),
             "frame {frame}: track {} keypoint {j} {:?}",

@@ -45,7 +45,7 @@ fn check_tracks<'a>(
     }
     for t in &sorted {
         let values = t.centre.iter().chain(&t.half);
-        let joints = t.keypoints.iter().flat_map(|(p, _)| p.iter());
+        let joints = t.keypoints.iter().flatten().flat_map(|(p, _)| p.iter());
         if !values.chain(joints).all(|v| v.is_finite()) {
             return Err(Error::Internal(format!(
                 "track {} has a non-finite value in frame {frame}",
@@ -98,8 +98,9 @@ impl TrackCsvWriter {
 }
 
 /// Writes `frame,id,joint,x,y,z,observed` rows (joint index in the
-/// skeleton's order, metres with 5 decimals, `observed` 1 or 0), sorted by
-/// id then joint, atomically.
+/// skeleton's order, metres with 5 decimals, `observed` 1 for a joint
+/// triangulated from recent views and 0 otherwise; `x,y,z` empty for a joint
+/// no camera measured recently), sorted by id then joint, atomically.
 pub struct PoseCsvWriter {
     out: AtomicFile,
     last_frame: Option<i64>,
@@ -121,13 +122,17 @@ impl PoseCsvWriter {
     pub fn write_frame(&mut self, frame: i64, tracks: &[TrackEstimate]) -> Result<()> {
         let sorted = check_tracks(&mut self.last_frame, frame, tracks)?;
         for t in sorted {
-            for (j, ([x, y, z], observed)) in t.keypoints.iter().enumerate() {
-                writeln!(
-                    self.out,
-                    "{frame},{},{j},{x:.5},{y:.5},{z:.5},{}",
-                    t.id,
-                    u8::from(*observed)
-                )
+            for (j, joint) in t.keypoints.iter().enumerate() {
+                match joint {
+                    Some(([x, y, z], observed)) => writeln!(
+                        self.out,
+                        "{frame},{},{j},{x:.5},{y:.5},{z:.5},{}",
+                        t.id,
+                        u8::from(*observed)
+                    ),
+                    // Not measured recently: the position is unknown.
+                    None => writeln!(self.out, "{frame},{},{j},,,,0", t.id),
+                }
                 .map_err(|e| Error::io(self.out.path(), e))?;
             }
         }
@@ -150,7 +155,11 @@ mod tests {
             id,
             centre: [x, 2.0, 0.9],
             half: [0.3, 0.3, 0.9],
-            keypoints: vec![([x, 2.0, 1.7], true), ([x, 2.0, 0.1], false)],
+            keypoints: vec![
+                Some(([x, 2.0, 1.7], true)),
+                Some(([x, 2.0, 0.1], false)),
+                None,
+            ],
         }
     }
 
@@ -215,7 +224,8 @@ mod tests {
         assert_eq!(rows[0], "frame,id,joint,x,y,z,observed");
         assert_eq!(rows[1], "1,1,0,2.00000,2.00000,1.70000,1");
         assert_eq!(rows[2], "1,1,1,2.00000,2.00000,0.10000,0");
-        assert!(rows[3].starts_with("1,5,0,"));
-        assert_eq!(rows.len(), 5);
+        assert_eq!(rows[3], "1,1,2,,,,0");
+        assert!(rows[4].starts_with("1,5,0,"));
+        assert_eq!(rows.len(), 7);
     }
 }

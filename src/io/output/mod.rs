@@ -11,8 +11,9 @@
 //!   space separated, metres with 5 decimals, sorted by id (what `track
 //!   eval` and the CMC ground truth use).
 //! - EasyMocap: one `<frame:06d>.json` per frame,
-//!   `[{"id": 3, "keypoints3d": [[x, y, z, c], ...]}]` with `c` 1 for an
-//!   observed joint and 0 for one the template filled in; tracks without
+//!   `[{"id": 3, "keypoints3d": [[x, y, z, c], ...]}]` with `c` 1 for a
+//!   triangulated joint, 0 for one seen by fewer cameras recently, and
+//!   `[0, 0, 0, 0]` for one no camera measured recently; tracks without
 //!   keypoints are left out, frames without any still get a file (`[]`) so
 //!   the sequence has no holes. The files go to a hidden temporary folder
 //!   beside the target, renamed into place by `finish`: a failed run leaves
@@ -184,7 +185,11 @@ impl ResultWriter for EasyMocapWriter {
                 keypoints3d: t
                     .keypoints
                     .iter()
-                    .map(|([x, y, z], seen)| [*x, *y, *z, f64::from(u8::from(*seen))])
+                    .map(|joint| match joint {
+                        Some(([x, y, z], seen)) => [*x, *y, *z, f64::from(u8::from(*seen))],
+                        // EasyMocap's "no joint": confidence 0 at the origin.
+                        None => [0.0; 4],
+                    })
                     .collect(),
             })
             .collect();
