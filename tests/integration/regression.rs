@@ -124,3 +124,46 @@ fn simulated_scenes_keep_their_accuracy() {
         );
     }
 }
+
+/// Issue 15 "Every output pose is a real person": Shelf has at most four
+/// people, so no frame may carry more than four poses (before the output
+/// rule, 65 of 301 frames carried 5-7), every written pose has at least a
+/// third of its joints triangulated, and the average PCP stays at least 96
+/// (measured 96.52; the 93 above is the older commitment).
+#[test]
+fn shelf_writes_at_most_four_poses_a_frame() {
+    let test = "shelf_writes_at_most_four_poses_a_frame";
+    let Some(data) = shared("data/shelf", test) else {
+        return;
+    };
+    let dir = std::env::temp_dir().join(format!("track-regression-{test}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut cfg = Config::load(&root().join("configs/shelf.toml")).unwrap();
+    cfg.output.tracks = Some(dir.join("tracks.csv"));
+    cfg.output.poses = Some(dir.join("poses.csv"));
+    pipeline::run(&cfg, &RunOptions::default()).unwrap();
+    let est = pose::read_poses(&dir.join("poses.csv")).unwrap();
+    let mut poses: std::collections::BTreeMap<(i64, u64), (usize, usize)> = Default::default();
+    for r in &est {
+        let p = poses.entry((r.frame, r.id)).or_default();
+        p.0 += usize::from(r.position.is_some() && r.observed);
+        p.1 += 1;
+    }
+    let mut per_frame: std::collections::BTreeMap<i64, usize> = Default::default();
+    for (&(frame, id), &(triangulated, joints)) in &poses {
+        *per_frame.entry(frame).or_default() += 1;
+        assert!(
+            3 * triangulated >= joints,
+            "frame {frame}: pose {id} has {triangulated} of {joints} joints triangulated"
+        );
+    }
+    let crowded: Vec<_> = per_frame.iter().filter(|(_, &n)| n > 4).collect();
+    assert!(
+        crowded.is_empty(),
+        "frames with more than 4 poses: {crowded:?}"
+    );
+    let gt = pose::read_poses(&data.join("gt_pose3d.csv")).unwrap();
+    let s = pose::evaluate_shelf(&gt, &est, pose::JointSet::Body25);
+    assert!(s.pcp_average >= 96.0, "average PCP {}", s.pcp_average);
+    std::fs::remove_dir_all(dir).ok();
+}
