@@ -10,6 +10,11 @@ use std::process::ExitCode;
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if cli.command.is_none() && cli.run.config.is_none() {
+        // Not an error of any file: a first try without arguments.
+        eprintln!("error: {}", commands::NO_CONFIG);
+        return ExitCode::from(2);
+    }
     match dispatch(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

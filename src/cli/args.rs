@@ -27,6 +27,7 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Track a whole sequence described by a config file and write the outputs.
+    #[command(mut_arg("config", |a| a.required(true)))]
     Run(RunArgs),
     /// Score 3D tracks against ground truth: CLEAR MOT, IDF1, HOTA, MT/PT/ML,
     /// fragmentations, OSPA(2).
@@ -102,6 +103,9 @@ pub struct EvalArgs {
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
+    /// No warnings on stderr (e.g. about frames that barely overlap).
+    #[arg(short, long)]
+    pub quiet: bool,
 }
 
 /// Joint convention of estimated poses.
@@ -154,6 +158,12 @@ pub struct ConvertArgs {
     /// Output JSON Lines file (written atomically).
     #[arg(short, long, value_name = "FILE")]
     pub out: PathBuf,
+    /// Print `{"frames": N, "out": FILE}` to stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// No summary line on stderr.
+    #[arg(short, long)]
+    pub quiet: bool,
 }
 
 /// Keypoint convention of simulated detections.
@@ -196,14 +206,15 @@ pub struct SimulateArgs {
     /// `X0,X1,Y0,Y1` (only with --cameras).
     #[arg(long, value_name = "AREA", default_value = "6x6")]
     pub area: String,
-    /// Number of people, all present for the whole sequence.
-    #[arg(long, value_name = "N")]
+    /// Number of people, all present for the whole sequence (the demo's 6).
+    #[arg(long, value_name = "N", default_value_t = 6)]
     pub people: usize,
-    /// Number of frames.
-    #[arg(long, value_name = "T")]
+    /// Number of frames (the demo's 300).
+    #[arg(long, value_name = "T", default_value_t = 300)]
     pub frames: usize,
-    /// Random seed: the dataset is a pure function of it and the other flags.
-    #[arg(long, value_name = "S")]
+    /// Random seed: the dataset is a pure function of it and the other flags
+    /// (the demo's 1).
+    #[arg(long, value_name = "S", default_value_t = 1)]
     pub seed: u64,
     /// Output folder (created if needed).
     #[arg(long, value_name = "DIR")]
@@ -230,6 +241,12 @@ pub struct SimulateArgs {
     /// Keypoint convention of the detections.
     #[arg(long, value_enum, default_value = "none")]
     pub keypoints: SimKeypointsArg,
+    /// Print a JSON object with the dataset's files to stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// No summary line on stderr.
+    #[arg(short, long)]
+    pub quiet: bool,
 }
 
 /// `track demo`.
@@ -299,6 +316,12 @@ pub struct PlotArgs {
     /// Output folder (created if needed).
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
+    /// Print `{"files": [...]}` to stdout instead of one path per line on stderr.
+    #[arg(long)]
+    pub json: bool,
+    /// Do not list the files written on stderr.
+    #[arg(short, long)]
+    pub quiet: bool,
 }
 
 /// `track cameras`.

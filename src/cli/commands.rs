@@ -16,16 +16,13 @@ use track::eval::pose_match::{self, MatchOptions};
 use track::eval::{mot, pose};
 use track::{sim, Camera, Error, Result};
 
+/// What a bare `track` says.
+pub const NO_CONFIG: &str = "no config given: try `track demo` or `track --config FILE`";
+
 /// `track run`.
 pub fn run(args: &RunArgs) -> Result<()> {
     let Some(path) = &args.config else {
-        return Err(Error::Config {
-            path: "<command line>".into(),
-            key: "--config".into(),
-            message:
-                "no config file given (try `track --config configs/cmc1.toml`, or `track --help`)"
-                    .into(),
-        });
+        return Err(Error::input("<command line>", None, NO_CONFIG));
     };
     let mut cfg = Config::load_with(path, &args.set)?;
     if let Some(t) = &args.tracks {
@@ -139,14 +136,31 @@ pub fn simulate(args: &SimulateArgs) -> Result<()> {
             .push(parse_camera_off(text, &cameras).map_err(|m| flag("--camera-off", m))?);
     }
     sim::write_dataset(&cameras, &cfg, &args.out)?;
-    eprintln!(
-        "{}: {} frames of {} people in {} cameras; run it with `track --config {}`",
-        args.out.display(),
-        args.frames,
-        args.people,
-        cameras.len(),
-        args.out.join("config.toml").display()
-    );
+    let config = args.out.join("config.toml");
+    if !args.quiet {
+        eprintln!(
+            "{}: {} frames of {} people in {} cameras; run it with `track --config {}`",
+            args.out.display(),
+            args.frames,
+            args.people,
+            cameras.len(),
+            config.display()
+        );
+    }
+    if args.json {
+        let file = |name: &str| args.out.join(name);
+        print_out(&json(&serde_json::json!({
+            "frames": args.frames,
+            "people": args.people,
+            "cameras": cameras.len(),
+            "seed": args.seed,
+            "config": config,
+            "cameras_file": file("cameras.json"),
+            "detections": file("detections.jsonl"),
+            "gt_world": file("gt_world.txt"),
+            "gt_pose3d": file("gt_pose3d.csv"),
+        }))?)?;
+    }
     Ok(())
 }
 
@@ -230,7 +244,9 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     }
     let est = mot::read_boxes(&args.tracks)?;
     if let Some(warning) = mot::overlap_warning(&gt, &est) {
-        eprintln!("{warning}");
+        if !args.quiet {
+            eprintln!("{warning}");
+        }
     }
     let scores = mot::evaluate(&gt, &est, distance, threshold);
     if args.json {
@@ -316,7 +332,12 @@ struct Protocol<T: serde::Serialize> {
 pub fn convert(args: &ConvertArgs) -> Result<()> {
     let cfg = Config::load(&args.config)?;
     let n = pipeline::convert(&cfg, &args.out)?;
-    eprintln!("{}: {n} frames written", args.out.display());
+    if !args.quiet {
+        eprintln!("{}: {n} frames written", args.out.display());
+    }
+    if args.json {
+        print_out(&json(&serde_json::json!({ "frames": n, "out": args.out }))?)?;
+    }
     Ok(())
 }
 
@@ -326,7 +347,7 @@ pub fn cameras(args: &CamerasArgs) -> Result<()> {
     let cameras = source::cameras(&cfg)?;
     let reports = track::app::camera_report::report(&cameras);
     if args.json {
-        print_out(&json(&reports)?)
+        print_out(&json(&serde_json::json!({ "cameras": reports }))?)
     } else {
         print_out(&track::app::camera_report::format_report(&reports))
     }
@@ -348,8 +369,24 @@ fn print_out(text: &str) -> Result<()> {
     }
 }
 
+/// The crate version, first key of every JSON object the binary prints.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// `v`'s fields after a `version` field with the crate version.
+#[derive(serde::Serialize)]
+struct Versioned<'a, T: serde::Serialize> {
+    version: &'static str,
+    #[serde(flatten)]
+    inner: &'a T,
+}
+
+/// One JSON object: `v` (a struct or map) with the crate's `version` first.
 fn json<T: serde::Serialize>(v: &T) -> Result<String> {
-    serde_json::to_string(v).map_err(|e| Error::Internal(format!("JSON encoding failed: {e}")))
+    serde_json::to_string(&Versioned {
+        version: VERSION,
+        inner: v,
+    })
+    .map_err(|e| Error::Internal(format!("JSON encoding failed: {e}")))
 }
 
 /// `track plot`: SVG pictures of a run.
@@ -378,8 +415,14 @@ pub fn plot(args: &PlotArgs) -> Result<()> {
         ospa: args.ospa,
         ospa_window: args.window,
     };
-    for path in track::app::plot::run(&input, &args.out)? {
-        eprintln!("{}", path.display());
+    let files = track::app::plot::run(&input, &args.out)?;
+    if args.json {
+        return print_out(&json(&serde_json::json!({ "files": files }))?);
+    }
+    if !args.quiet {
+        for path in files {
+            eprintln!("{}", path.display());
+        }
     }
     Ok(())
 }

@@ -989,3 +989,108 @@ fn eval_warns_when_frames_barely_overlap() {
     let out = eval_files(&gt, &gt, &[]);
     assert!(stderr(&out).is_empty(), "{}", stderr(&out));
 }
+
+// ---- a newcomer's first hour: -q, --json with a version, defaults ----
+
+/// The one JSON object on stdout, with the crate version in it.
+fn versioned_json(out: &Output) -> serde_json::Value {
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(out));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["version"], env!("CARGO_PKG_VERSION"), "{v}");
+    v
+}
+
+#[test]
+fn bare_track_suggests_the_demo() {
+    let out = track(&[]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = stderr(&out);
+    assert!(
+        err.contains("no config given: try `track demo` or `track --config FILE`"),
+        "{err}"
+    );
+    assert!(!err.contains("key `--config`"), "{err}");
+    // `track run` says in its usage that --config is required.
+    let out = track(&["run", "--help"]);
+    let help = String::from_utf8_lossy(&out.stdout);
+    let usage = help.lines().find(|l| l.starts_with("Usage:")).unwrap();
+    assert!(
+        usage.contains("--config <FILE>") && !usage.contains("[OPTIONS] [--config"),
+        "{usage}"
+    );
+    let out = track(&["run"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("--config"), "{}", stderr(&out));
+}
+
+#[test]
+fn every_json_output_has_the_version_and_quiet_is_quiet() {
+    let dir = temp_dir("versions");
+    let d = dir.join("sim");
+    let d = d.to_str().unwrap();
+    // simulate: the demo's people, frames and seed by default.
+    let out = track(&["simulate", "--ring", "3", "--out", d, "--json", "-q"]);
+    let s = versioned_json(&out);
+    assert!(out.stderr.is_empty(), "{}", stderr(&out));
+    assert_eq!(
+        (s["people"].as_u64(), s["frames"].as_u64()),
+        (Some(6), Some(300))
+    );
+    assert_eq!(s["seed"], 1);
+    let cfg = s["config"].as_str().unwrap().to_string();
+
+    let out = track(&["--config", &cfg, "--json", "-q"]);
+    assert!(out.stderr.is_empty(), "{}", stderr(&out));
+    let run = versioned_json(&out);
+    assert_eq!(run["frames"], 300);
+    let gt = format!("{d}/gt_world.txt");
+    let tracks = format!("{d}/tracks.csv");
+    let out = track(&["eval", "--gt", &gt, "--tracks", &tracks, "--json", "-q"]);
+    versioned_json(&out);
+    let jsonl = dir.join("c.jsonl");
+    let out = track(&[
+        "convert",
+        "--config",
+        &cfg,
+        "--out",
+        jsonl.to_str().unwrap(),
+        "--json",
+        "-q",
+    ]);
+    assert!(out.stderr.is_empty(), "{}", stderr(&out));
+    assert_eq!(versioned_json(&out)["frames"], 300);
+    let out = track(&["cameras", "--config", &cfg, "--json"]);
+    assert_eq!(versioned_json(&out)["cameras"].as_array().unwrap().len(), 3);
+    let out = track(&["demo", "--json", "-q", "--set", "simulation.frames=20"]);
+    versioned_json(&out);
+    let plots = dir.join("plots");
+    let cams = format!("{d}/cameras.json");
+    let out = track(&[
+        "plot",
+        "--tracks",
+        &tracks,
+        "--cameras",
+        &cams,
+        "--out",
+        plots.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(out.stderr.is_empty(), "{}", stderr(&out));
+    assert!(!versioned_json(&out)["files"].as_array().unwrap().is_empty());
+    let out = track(&[
+        "plot",
+        "--tracks",
+        &tracks,
+        "--cameras",
+        &cams,
+        "--out",
+        plots.to_str().unwrap(),
+        "-q",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    assert!(
+        out.stderr.is_empty() && out.stdout.is_empty(),
+        "{}",
+        stderr(&out)
+    );
+}
