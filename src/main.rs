@@ -10,24 +10,11 @@ use std::process::ExitCode;
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    if cli.command.is_none() && cli.run.config.is_none() {
-        // Not an error of any file: a first try without arguments.
-        eprintln!("error: {}", commands::NO_CONFIG);
-        return ExitCode::from(2);
-    }
-    match dispatch(cli) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::from(e.exit_code() as u8)
-        }
-    }
-}
-
-fn dispatch(cli: Cli) -> track::Result<()> {
-    match cli.command {
-        Some(Command::Run(args)) => commands::run(&args),
-        None => commands::run(&cli.run),
+    let result = match cli.command {
+        // `run` reports each sequence's failure itself (there may be several)
+        // and returns the exit code.
+        None => return ExitCode::from(commands::run(&cli.run) as u8),
+        Some(Command::Run(args)) => return ExitCode::from(commands::run(&args) as u8),
         Some(Command::Eval(args)) => commands::eval(&args),
         Some(Command::EvalPose(args)) => commands::eval_pose(&args),
         Some(Command::Convert(args)) => commands::convert(&args),
@@ -36,5 +23,12 @@ fn dispatch(cli: Cli) -> track::Result<()> {
         Some(Command::Stream(args)) => commands::stream(&args),
         Some(Command::Plot(args)) => commands::plot(&args),
         Some(Command::Cameras(args)) => commands::cameras(&args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(e.exit_code() as u8)
+        }
     }
 }

@@ -43,6 +43,10 @@ pub struct RunSummary {
 pub struct RunOptions {
     /// Show a progress line on stderr (only when it is a terminal).
     pub progress: bool,
+    /// Run the frame loop on the calling thread (inside the caller's rayon
+    /// pool, if any) instead of a pool of its own: for many sequences run
+    /// side by side ([`crate::app::many`]).
+    pub shared_pool: bool,
 }
 
 /// Runs the whole sequence of `cfg`: its detection files, or with
@@ -66,6 +70,9 @@ pub fn track_frames(
     opts: &RunOptions,
     each: impl FnMut(i64, &[TrackEstimate]) + Send,
 ) -> Result<RunSummary> {
+    if opts.shared_pool {
+        return track_frames_here(cfg, cameras, frames, input, opts, each);
+    }
     // The whole loop runs on the pool's threads (see `frame_loop_pool`).
     let pool = crate::tracker::frame_loop_pool()?;
     pool.install(|| track_frames_here(cfg, cameras, frames, input, opts, each))

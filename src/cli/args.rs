@@ -54,10 +54,13 @@ pub enum Command {
 #[derive(Debug, Args, Default)]
 pub struct RunArgs {
     /// Config file (TOML): cameras, detections, outputs, tracker parameters.
-    /// Relative paths inside it resolve against its folder.
+    /// Relative paths inside it resolve against its folder. Repeat it to run
+    /// several sequences across the cores (exit code non-zero if any failed).
     #[arg(short, long, value_name = "FILE")]
-    pub config: Option<PathBuf>,
-    /// Print a machine-readable summary (one JSON object) to stdout.
+    pub config: Vec<PathBuf>,
+    /// Print a machine-readable summary to stdout: one JSON object per
+    /// sequence, one per line, with `config` and `ok` (a failure has `error`
+    /// and `exit_code` instead of the summary).
     #[arg(long)]
     pub json: bool,
     /// No progress bar and no summary line on stderr.
@@ -66,10 +69,10 @@ pub struct RunArgs {
     /// Override a config value: `--set tracker.tau_c=10` (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
-    /// Override the tracks output file of the config.
+    /// Override the tracks output file of the config (one config only).
     #[arg(long, value_name = "FILE")]
     pub tracks: Option<PathBuf>,
-    /// Override the poses output file of the config.
+    /// Override the poses output file of the config (one config only).
     #[arg(long, value_name = "FILE")]
     pub poses: Option<PathBuf>,
 }

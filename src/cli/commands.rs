@@ -7,11 +7,11 @@ use crate::cli::args::{
     SimulateArgs, StreamArgs,
 };
 use std::io::{BufReader, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use track::app::config::{Config, SimulationConfig};
 use track::app::demo::{self, DemoSummary};
 use track::app::pipeline::{self, RunOptions, RunSummary};
-use track::app::{source, stream};
+use track::app::{many, source, stream};
 use track::eval::pose_match::{self, MatchOptions};
 use track::eval::{mot, pose};
 use track::{sim, Camera, Error, Result};
@@ -19,33 +19,133 @@ use track::{sim, Camera, Error, Result};
 /// What a bare `track` says.
 pub const NO_CONFIG: &str = "no config given: try `track demo` or `track --config FILE`";
 
-/// `track run`.
-pub fn run(args: &RunArgs) -> Result<()> {
-    let Some(path) = &args.config else {
-        return Err(Error::input("<command line>", None, NO_CONFIG));
-    };
-    let mut cfg = Config::load_with(path, &args.set)?;
-    if let Some(t) = &args.tracks {
-        cfg.output.tracks = Some(t.clone());
+/// `track run` with one or more `--config`: returns the exit code, having
+/// reported every failure on stderr (and with `--json` as a JSON line).
+pub fn run(args: &RunArgs) -> i32 {
+    match args.config.as_slice() {
+        [] => {
+            eprintln!("error: {NO_CONFIG}");
+            2
+        }
+        [one] => {
+            let opts = RunOptions {
+                progress: !args.quiet,
+                shared_pool: false,
+            };
+            let outcome = many::run_one(one, &args.set, &opts, |cfg| {
+                if let Some(t) = &args.tracks {
+                    cfg.output.tracks = Some(t.clone());
+                }
+                if let Some(p) = &args.poses {
+                    cfg.output.poses = Some(p.clone());
+                }
+            });
+            report_sequence(one, &outcome, args, false);
+            many::exit_code(&[outcome])
+        }
+        several => run_several(args, several),
     }
-    if let Some(p) = &args.poses {
-        cfg.output.poses = Some(p.clone());
+}
+
+/// Several sequences across the cores: a line per sequence as it finishes,
+/// then a total on stderr.
+fn run_several(args: &RunArgs, paths: &[PathBuf]) -> i32 {
+    for (flag, given) in [("--tracks", &args.tracks), ("--poses", &args.poses)] {
+        if given.is_some() {
+            eprintln!(
+                "error: {flag} names one file, but {} configs were given: set [output] in each config instead",
+                paths.len()
+            );
+            return 2;
+        }
     }
-    let opts = RunOptions {
-        progress: !args.quiet,
-    };
-    if cfg.simulation.is_some() {
-        let summary = demo::run(&cfg, &opts)?;
-        return report_demo(path, &summary, args.json, args.quiet);
-    }
-    let summary = pipeline::run(&cfg, &opts)?;
+    let start = std::time::Instant::now();
+    let outcomes = many::run_many(paths, &args.set, |_, path, outcome| {
+        report_sequence(path, outcome, args, true)
+    });
+    let failed = outcomes.iter().filter(|o| o.is_err()).count();
     if !args.quiet {
-        summary_line(path, &summary);
+        let frames: usize = outcomes
+            .iter()
+            .filter_map(|o| o.as_ref().ok())
+            .map(|o| o.run().frames)
+            .sum();
+        eprintln!(
+            "total: {} sequences, {} ok, {failed} failed; {frames} frames in {:.2} s",
+            outcomes.len(),
+            outcomes.len() - failed,
+            start.elapsed().as_secs_f64()
+        );
     }
-    if args.json {
-        print_out(&json(&summary)?)?;
+    many::exit_code(&outcomes)
+}
+
+/// One line of `track run --json`: the sequence's summary or its error.
+#[derive(serde::Serialize)]
+struct SequenceLine<'a> {
+    config: &'a Path,
+    ok: bool,
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    summary: Option<&'a many::Outcome>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    error: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    exit_code: Option<i32>,
+}
+
+/// Reports one sequence: its summary line or error on stderr, its scores
+/// (simulated input) or JSON line on stdout. `named` puts the config's
+/// name before a score table, for runs of several sequences.
+fn report_sequence(path: &Path, outcome: &Result<many::Outcome>, args: &RunArgs, named: bool) {
+    let printed = match outcome {
+        Ok(o) => {
+            if !args.quiet {
+                summary_line(path, o.run());
+            }
+            if args.json {
+                json(&SequenceLine {
+                    config: path,
+                    ok: true,
+                    summary: Some(o),
+                    error: None,
+                    exit_code: None,
+                })
+                .and_then(|text| print_out(&text))
+            } else if let many::Outcome::Demo(d) = o {
+                let table = mot::format_table(&d.scores);
+                match named {
+                    true => print_out(&format!("{}\n{table}", path.display())),
+                    false => print_out(&table),
+                }
+            } else {
+                Ok(())
+            }
+        }
+        Err(e) => {
+            let text = e.to_string();
+            // Most errors name the config or an input file already.
+            if named && !text.starts_with(&*path.to_string_lossy()) {
+                eprintln!("error: {}: {text}", path.display());
+            } else {
+                eprintln!("error: {text}");
+            }
+            if args.json {
+                json(&SequenceLine {
+                    config: path,
+                    ok: false,
+                    summary: None,
+                    error: Some(text),
+                    exit_code: Some(e.exit_code()),
+                })
+                .and_then(|text| print_out(&text))
+            } else {
+                Ok(())
+            }
+        }
+    };
+    if let Err(e) = printed {
+        eprintln!("error: {e}");
     }
-    Ok(())
 }
 
 /// `track demo`: the built-in simulated scene.
@@ -59,6 +159,7 @@ pub fn demo(args: &DemoArgs) -> Result<()> {
     }
     let opts = RunOptions {
         progress: !args.quiet,
+        shared_pool: false,
     };
     let summary = demo::run(&cfg, &opts)?;
     report_demo(

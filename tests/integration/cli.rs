@@ -1094,3 +1094,64 @@ fn every_json_output_has_the_version_and_quiet_is_quiet() {
         stderr(&out)
     );
 }
+
+#[test]
+fn several_configs_run_in_one_process_and_each_failure_is_reported() {
+    let a = dataset("many_a", None);
+    let b = dataset("many_b", Some(Skeleton::body25()));
+    let bad = temp_dir("many_bad");
+    let bad_cfg = config(&bad, "no_such.json", JSONL, "");
+    let (ca, cb) = (a.join("config.toml"), b.join("config.toml"));
+    // Alone first, to compare.
+    let out = track(&["--config", ca.to_str().unwrap(), "-q"]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let alone = std::fs::read_to_string(a.join("tracks.csv")).unwrap();
+    std::fs::remove_file(a.join("tracks.csv")).unwrap();
+
+    let paths = [
+        ca.to_str().unwrap(),
+        bad_cfg.to_str().unwrap(),
+        cb.to_str().unwrap(),
+    ];
+    let out = track(&[
+        "run", "--config", paths[0], "--config", paths[1], "--config", paths[2], "--json",
+    ]);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("total: 3 sequences, 2 ok, 1 failed"), "{err}");
+    assert!(err.contains("no_such.json"), "{err}");
+    let lines: Vec<serde_json::Value> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 3, "{lines:?}");
+    for path in paths {
+        let line = lines.iter().find(|l| l["config"] == path).unwrap();
+        assert_eq!(line["version"], env!("CARGO_PKG_VERSION"));
+        if path == paths[1] {
+            assert_eq!(line["ok"], false);
+            assert_eq!(line["exit_code"], 2);
+            assert!(line["error"].as_str().unwrap().contains("no_such.json"));
+        } else {
+            assert_eq!(line["ok"], true, "{line}");
+            assert_eq!(line["frames"], 60, "{line}");
+        }
+    }
+    // Side by side, a sequence's tracks are those of its run alone.
+    assert_eq!(
+        std::fs::read_to_string(a.join("tracks.csv")).unwrap(),
+        alone
+    );
+    assert!(b.join("poses.csv").exists());
+    // All good: exit 0, one summary line each and the total.
+    let out = track(&["--config", paths[0], "--config", paths[2]]);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert_eq!(err.lines().count(), 3, "{err}");
+    // One output file for several sequences makes no sense.
+    let out = track(&[
+        "--config", paths[0], "--config", paths[2], "--tracks", "x.csv",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("--tracks"), "{}", stderr(&out));
+}
