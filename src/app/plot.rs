@@ -20,8 +20,10 @@ use crate::error::{Error, Result};
 use crate::eval::mot::{self, BoxRow};
 use crate::eval::pose::PoseRow;
 use crate::io::AtomicFile;
+use crate::model::area::Area;
 use crate::model::camera::Camera;
 use crate::model::skeleton::Skeleton;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 /// Stroke width of estimated trajectories in the bird's-eye view.
 pub const TRACK_WIDTH: u32 = 2;
@@ -44,8 +46,13 @@ pub struct PlotInput {
     pub poses: Option<Vec<PoseRow>>,
     /// The calibration: camera positions and viewing directions.
     pub cameras: Vec<Camera>,
-    /// Floor area `[x0, x1, y0, y1]`, metres, drawn as a rectangle.
-    pub area: Option<[f64; 4]>,
+    /// Floor area to shade, metres: a polygon (a rectangle `[x0, x1, y0,
+    /// y1]` is [`rectangle`]; a config's `[area]` is [`area_outline`]).
+    pub area: Option<Vec<[f64; 2]>>,
+    /// First frame drawn (bird's-eye view and OSPA(2)); `None`: the first.
+    pub from: Option<i64>,
+    /// Last frame drawn, inclusive; `None`: the last.
+    pub to: Option<i64>,
     /// Frames to draw skeletons for; empty means the middle pose frame.
     pub frames: Vec<i64>,
     /// Draw the OSPA(2)-over-time chart (needs `gt`).
@@ -58,6 +65,31 @@ pub struct PlotInput {
 /// returns the files written: `birds_eye.svg`, then `ospa.svg` and
 /// `skeleton_<frame>.svg` when asked for.
 pub fn run(input: &PlotInput, out: &Path) -> Result<Vec<PathBuf>> {
+    if let (Some(from), Some(to)) = (input.from, input.to) {
+        if to < from {
+            return Err(Error::config(
+                "<command line>",
+                "--to",
+                format!("frame {to} is before --from {from}"),
+            ));
+        }
+    }
+    let window = |rows: &[BoxRow]| -> Vec<BoxRow> {
+        rows.iter()
+            .filter(|r| input.from.is_none_or(|f| r.frame >= f))
+            .filter(|r| input.to.is_none_or(|t| r.frame <= t))
+            .copied()
+            .collect()
+    };
+    let tracks = window(&input.tracks);
+    let gt = input.gt.as_deref().map(window);
+    if tracks.is_empty() && !input.tracks.is_empty() {
+        return Err(Error::config(
+            "<command line>",
+            "--from",
+            "no track falls in the frames of --from/--to",
+        ));
+    }
     let mut written = Vec::new();
     let mut save = |name: String, svg: String| -> Result<()> {
         let path = out.join(name);
@@ -71,14 +103,15 @@ pub fn run(input: &PlotInput, out: &Path) -> Result<Vec<PathBuf>> {
     save(
         "birds_eye.svg".into(),
         birds_eye_svg(
-            &input.tracks,
-            input.gt.as_deref(),
+            &tracks,
+            gt.as_deref(),
             &input.cameras,
-            input.area,
+            input.area.as_deref(),
+            frame_span(&tracks),
         )?,
     )?;
     if input.ospa {
-        let Some(gt) = &input.gt else {
+        let Some(gt) = &gt else {
             return Err(Error::config(
                 "<command line>",
                 "--ospa",
@@ -86,13 +119,8 @@ pub fn run(input: &PlotInput, out: &Path) -> Result<Vec<PathBuf>> {
             ));
         };
         let window = input.ospa_window.max(1);
-        let series = mot::ospa2_per_frame(
-            gt,
-            &input.tracks,
-            mot::Distance::Giou,
-            mot::OSPA_CUTOFF,
-            window,
-        );
+        let series =
+            mot::ospa2_per_frame(gt, &tracks, mot::Distance::Giou, mot::OSPA_CUTOFF, window);
         save("ospa.svg".into(), ospa_svg(&series, window)?)?;
     }
     if let Some(poses) = &input.poses {
@@ -119,6 +147,37 @@ pub fn run(input: &PlotInput, out: &Path) -> Result<Vec<PathBuf>> {
         }
     }
     Ok(written)
+}
+
+/// The rectangle `[x0, x1, y0, y1]` as a polygon.
+pub fn rectangle([x0, x1, y0, y1]: [f64; 4]) -> Vec<[f64; 2]> {
+    vec![[x0, y0], [x1, y0], [x1, y1], [x0, y1]]
+}
+
+/// A config's `[area]` as a polygon; a side left unbounded (`x` without
+/// `y`, say) takes the extent of `points` (tracks and cameras), padded.
+pub fn area_outline(area: &Area, points: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    if let Some(poly) = &area.polygon {
+        return poly.clone();
+    }
+    let extent = |axis: usize| {
+        let v = points.iter().map(|p| p[axis]).filter(|v| v.is_finite());
+        let (lo, hi) = v.fold((f64::MAX, f64::MIN), |a, v| (a.0.min(v), a.1.max(v)));
+        if lo > hi {
+            [0.0, 1.0]
+        } else {
+            [lo - 0.5, hi + 0.5]
+        }
+    };
+    let [x0, x1] = area.x.unwrap_or_else(|| extent(0));
+    let [y0, y1] = area.y.unwrap_or_else(|| extent(1));
+    rectangle([x0, x1, y0, y1])
+}
+
+/// First and last frame of `rows`.
+fn frame_span(rows: &[BoxRow]) -> Option<(i64, i64)> {
+    let first = rows.iter().map(|r| r.frame).min()?;
+    Some((first, rows.iter().map(|r| r.frame).max()?))
 }
 
 /// Poses grouped by frame, then by id, joints in index order.
@@ -211,11 +270,13 @@ fn trajectories(rows: &[BoxRow]) -> BTreeMap<u64, Vec<(i64, f64, f64)>> {
 }
 
 /// The bird's-eye SVG: floor x right, y up, metres.
+/// `frames` (first, last) goes into the caption.
 pub fn birds_eye_svg(
     tracks: &[BoxRow],
     gt: Option<&[BoxRow]>,
     cameras: &[Camera],
-    area: Option<[f64; 4]>,
+    area: Option<&[[f64; 2]]>,
+    frames: Option<(i64, i64)>,
 ) -> Result<String> {
     let w = 900u32;
     let mut points: Vec<(f64, f64)> = tracks
@@ -224,9 +285,7 @@ pub fn birds_eye_svg(
         .map(|r| (r.centre[0], r.centre[1]))
         .collect();
     points.extend(cameras.iter().map(|c| (c.centre.x, c.centre.y)));
-    if let Some([x0, x1, y0, y1]) = area {
-        points.extend([(x0, y0), (x1, y1)]);
-    }
+    points.extend(area.unwrap_or(&[]).iter().map(|p| (p[0], p[1])));
     // The canvas follows the scene's shape (within 400-900 px high) so that
     // a wide room is not drawn in a square with empty bands; the plot area is
     // the canvas less the label areas and margins below.
@@ -236,9 +295,13 @@ pub fn birds_eye_svg(
     {
         let root = SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area();
         root.fill(&WHITE).map_err(draw_error)?;
-        let caption = match gt {
-            Some(_) => "Trajectories (solid) and ground truth (dashed), floor plane",
-            None => "Trajectories, floor plane",
+        let what = match gt {
+            Some(_) => "Trajectories (solid) and ground truth (dashed)",
+            None => "Trajectories",
+        };
+        let caption = match frames {
+            Some((a, b)) => format!("{what}, frames {a}-{b}"),
+            None => what.to_string(),
         };
         let mut chart = ChartBuilder::on(&root)
             .caption(caption, ("sans-serif", 20))
@@ -256,14 +319,36 @@ pub fn birds_eye_svg(
             .axis_desc_style(("sans-serif", LABEL_SIZE))
             .draw()
             .map_err(draw_error)?;
-        if let Some([ax0, ax1, ay0, ay1]) = area {
+        if let Some(outline) = area {
             chart
-                .draw_series(std::iter::once(Rectangle::new(
-                    [(ax0, ay0), (ax1, ay1)],
+                .draw_series(std::iter::once(Polygon::new(
+                    outline.iter().map(|p| (p[0], p[1])).collect::<Vec<_>>(),
                     BLACK.mix(0.06).filled(),
                 )))
                 .map_err(draw_error)?;
         }
+        // A label goes on the side of its point that faces the middle of the
+        // plot, so that it stays on the canvas (Shelf's Camera4 sits on the
+        // right edge).
+        let label = |text: String, (x, y): (f64, f64), size: u32, colour: &RGBColor| {
+            let right = x > (x0 + x1) / 2.0;
+            let top = y > y0 + 0.9 * (y1 - y0);
+            let (h, dx) = if right {
+                (HPos::Right, -8)
+            } else {
+                (HPos::Left, 8)
+            };
+            let (v, dy) = if top {
+                (VPos::Top, 8)
+            } else {
+                (VPos::Bottom, -8)
+            };
+            let style = ("sans-serif", size)
+                .into_font()
+                .color(colour)
+                .pos(Pos::new(h, v));
+            EmptyElement::at((x, y)) + Text::new(text, (dx, dy), style)
+        };
         if let Some(gt) = gt {
             // One polyline per person, dashed afterwards by `dash_gt`:
             // plotters' own dashed series writes one element per dash, which
@@ -290,11 +375,7 @@ pub fn birds_eye_svg(
             // The id at the track's end says which line is which.
             if let Some(&(_, x, y)) = path.last() {
                 chart
-                    .draw_series(std::iter::once(Text::new(
-                        id.to_string(),
-                        (x, y),
-                        ("sans-serif", 12).into_font().color(&colour),
-                    )))
+                    .draw_series(std::iter::once(label(id.to_string(), (x, y), 12, &colour)))
                     .map_err(draw_error)?;
             }
         }
@@ -325,11 +406,12 @@ pub fn birds_eye_svg(
                     .map_err(draw_error)?;
             }
             chart
-                .draw_series(std::iter::once(
-                    // Beside the dot, not on it.
-                    EmptyElement::at((cx, cy))
-                        + Text::new(cam.name.clone(), (8, -18), ("sans-serif", 15).into_font()),
-                ))
+                .draw_series(std::iter::once(label(
+                    cam.name.clone(),
+                    (cx, cy),
+                    15,
+                    &BLACK,
+                )))
                 .map_err(draw_error)?;
         }
         root.present().map_err(draw_error)?;
@@ -606,7 +688,14 @@ mod tests {
             row(1, 2, 3.0),
             row(2, 2, 3.5),
         ];
-        let svg = birds_eye_svg(&tracks, Some(&tracks), &[], Some([0.0, 4.0, 0.0, 2.0])).unwrap();
+        let svg = birds_eye_svg(
+            &tracks,
+            Some(&tracks),
+            &[],
+            Some(&rectangle([0.0, 4.0, 0.0, 2.0])),
+            None,
+        )
+        .unwrap();
         let needle = format!("stroke-width=\"{TRACK_WIDTH}\"");
         let n = svg
             .split("<polyline")

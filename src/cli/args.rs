@@ -291,15 +291,22 @@ pub struct StreamArgs {
 /// `track plot`.
 #[derive(Debug, Args)]
 pub struct PlotArgs {
-    /// Tracks to draw: our `tracks.csv` or the MOT world layout.
+    /// Config of the run: its cameras, its `[area]`, and its `[output]`
+    /// tracks and poses as the defaults of --tracks and --poses.
+    #[arg(short, long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Tracks to draw: our `tracks.csv` or the MOT world layout (default:
+    /// the config's `[output] tracks`).
     #[arg(long, value_name = "FILE")]
-    pub tracks: PathBuf,
-    /// Poses `frame,id,joint,x,y,z[,observed]`, for skeleton views.
+    pub tracks: Option<PathBuf>,
+    /// Poses `frame,id,joint,x,y,z[,observed]`, for skeleton views (default:
+    /// the config's `[output] poses`, when that file exists).
     #[arg(long, value_name = "FILE")]
     pub poses: Option<PathBuf>,
-    /// Calibration: camera positions and viewing directions.
-    #[arg(long, value_name = "FILE")]
-    pub cameras: PathBuf,
+    /// Calibration file (camera positions and viewing directions), instead
+    /// of the config's cameras.
+    #[arg(long, value_name = "FILE", required_unless_present = "config")]
+    pub cameras: Option<PathBuf>,
     /// Ground truth in the MOT world layout, overlaid dashed.
     #[arg(long, value_name = "FILE")]
     pub gt: Option<PathBuf>,
@@ -309,9 +316,17 @@ pub struct PlotArgs {
     /// OSPA(2) window, frames.
     #[arg(long, value_name = "N", default_value_t = 10)]
     pub window: usize,
-    /// Floor area to outline, metres: `X0,X1,Y0,Y1`.
+    /// Floor area to outline, metres: `X0,X1,Y0,Y1` (default: the config's
+    /// `[area]`).
     #[arg(long, value_name = "X0,X1,Y0,Y1")]
     pub area: Option<String>,
+    /// First frame of the bird's-eye view and OSPA(2) chart (a long
+    /// sequence's paths are easier to follow a window at a time).
+    #[arg(long, value_name = "FRAME", allow_negative_numbers = true)]
+    pub from: Option<i64>,
+    /// Last frame (inclusive) of the bird's-eye view and OSPA(2) chart.
+    #[arg(long, value_name = "FRAME", allow_negative_numbers = true)]
+    pub to: Option<i64>,
     /// Frames to draw skeletons for (with --poses): `300,400`; default the
     /// middle frame.
     #[arg(long, value_name = "F,F,...", value_delimiter = ',')]

@@ -454,6 +454,37 @@ pub fn cameras(args: &CamerasArgs) -> Result<()> {
     }
 }
 
+/// `--cameras` given a track config (`--cameras config.toml`) would be read
+/// as an anipose calibration and fail obscurely: say what to do instead.
+fn calibration_not_config(file: &Path) -> Result<()> {
+    if file.extension().is_some_and(|e| e == "toml") {
+        // Unreadable: the calibration reader reports it.
+        let text = std::fs::read_to_string(file).unwrap_or_default();
+        let is_config = text.lines().any(|l| {
+            let l = l.trim();
+            [
+                "[detections]",
+                "[output]",
+                "[tracker]",
+                "[simulation]",
+                "[area]",
+            ]
+            .contains(&l)
+        });
+        if is_config {
+            return Err(Error::config(
+                "<command line>",
+                "--cameras",
+                format!(
+                    "{} is a track config, not a calibration: give it as --config {0}",
+                    file.display()
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Writes to stdout; a closed pipe (`track eval | head -1`) is not an error,
 /// unlike `print!`, which would panic.
 /// A missing final newline is added (the tables come without one).
@@ -492,30 +523,73 @@ fn json<T: serde::Serialize>(v: &T) -> Result<String> {
 
 /// `track plot`: SVG pictures of a run.
 pub fn plot(args: &PlotArgs) -> Result<()> {
+    use track::app::plot::{area_outline, rectangle, PlotInput};
+    let flag = |key: &str, msg: String| Error::config("<command line>", key, msg);
     let area = match &args.area {
         None => None,
         Some(text) => match parse_area(text) {
-            Ok(v) if v.len() == 4 => Some([v[0], v[1], v[2], v[3]]),
+            Ok(v) if v.len() == 4 => Some(rectangle([v[0], v[1], v[2], v[3]])),
             Ok(_) => {
-                return Err(Error::config(
-                    "<command line>",
+                return Err(flag(
                     "--area",
                     format!("`{text}` is not X0,X1,Y0,Y1 (metres)"),
                 ))
             }
-            Err(m) => return Err(Error::config("<command line>", "--area", m)),
+            Err(m) => return Err(flag("--area", m)),
         },
     };
-    let input = track::app::plot::PlotInput {
-        tracks: mot::read_boxes(&args.tracks)?,
+    let cfg = args.config.as_deref().map(Config::load).transpose()?;
+    let cameras = match (&args.cameras, &cfg) {
+        (Some(file), _) => {
+            calibration_not_config(file)?;
+            track::io::load_cameras(file)?
+        }
+        (None, Some(cfg)) => source::cameras(cfg)?,
+        (None, None) => {
+            return Err(flag(
+                "--cameras",
+                "give --config FILE or --cameras FILE".into(),
+            ))
+        }
+    };
+    let output = cfg.as_ref().map(|c| &c.output);
+    let Some(tracks) = args
+        .tracks
+        .clone()
+        .or_else(|| output.and_then(|o| o.tracks.clone()))
+    else {
+        return Err(flag(
+            "--tracks",
+            "give --tracks FILE (or a --config whose [output] names tracks)".into(),
+        ));
+    };
+    let poses = args
+        .poses
+        .clone()
+        .or_else(|| output.and_then(|o| o.poses.clone()).filter(|p| p.is_file()));
+    let mut input = PlotInput {
+        tracks: mot::read_boxes(&tracks)?,
         gt: args.gt.as_deref().map(mot::read_boxes).transpose()?,
-        poses: args.poses.as_deref().map(pose::read_poses).transpose()?,
-        cameras: track::io::load_cameras(&args.cameras)?,
+        poses: poses.as_deref().map(pose::read_poses).transpose()?,
+        cameras,
         area,
+        from: args.from,
+        to: args.to,
         frames: args.frames.clone(),
         ospa: args.ospa,
         ospa_window: args.window,
     };
+    if input.area.is_none() {
+        if let Some(a) = cfg.as_ref().and_then(|c| c.area.as_ref()) {
+            let mut points: Vec<[f64; 2]> = input
+                .tracks
+                .iter()
+                .map(|r| [r.centre[0], r.centre[1]])
+                .collect();
+            points.extend(input.cameras.iter().map(|c| [c.centre.x, c.centre.y]));
+            input.area = Some(area_outline(a, &points));
+        }
+    }
     let files = track::app::plot::run(&input, &args.out)?;
     if args.json {
         return print_out(&json(&serde_json::json!({ "files": files }))?);

@@ -209,3 +209,111 @@ fn plot_rejects_bad_arguments_with_exit_code_2() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn plot_takes_the_config_a_frame_window_and_keeps_labels_on_the_canvas() {
+    let dir = scratch("config");
+    let d = |name: &str| dir.join(name).to_string_lossy().into_owned();
+    track(&[
+        "simulate",
+        "--ring",
+        "4",
+        "--area",
+        "6x6",
+        "--people",
+        "3",
+        "--frames",
+        "60",
+        "--out",
+        &d(""),
+    ]);
+    // An [area] with only x bounded: the outline spans the scene in y.
+    let cfg = std::fs::read_to_string(dir.join("config.toml")).unwrap();
+    std::fs::write(
+        dir.join("config.toml"),
+        format!("{cfg}\n[area]\nx = [1.0, 5.0]\n"),
+    )
+    .unwrap();
+    track(&["--config", &d("config.toml"), "-q"]);
+    let out = dir.join("plots");
+    track(&[
+        "plot",
+        "--config",
+        &d("config.toml"),
+        "--from",
+        "10",
+        "--to",
+        "20",
+        "--out",
+        &out.to_string_lossy(),
+        "-q",
+    ]);
+    let svg = std::fs::read_to_string(out.join("birds_eye.svg")).unwrap();
+    assert_well_formed(&svg, &out.join("birds_eye.svg"));
+    assert!(svg.contains("frames 10-20"), "the caption names the window");
+    // The area is shaded (a filled polygon), the cameras named.
+    assert!(svg.contains("<polygon"), "no area outline");
+    for cam in ["sim1", "sim2", "sim3", "sim4"] {
+        assert!(svg.contains(&format!("\n{cam}\n")), "{cam} not labelled");
+    }
+    // Every text anchored right sits left of its point: no label starts
+    // within 30 px of the right edge.
+    let width: f64 = svg
+        .split("width=\"")
+        .nth(1)
+        .unwrap()
+        .split('"')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    for text in svg.split("<text").skip(1) {
+        let attr = |name: &str| -> Option<f64> {
+            text.split(&format!(" {name}=\""))
+                .nth(1)?
+                .split('"')
+                .next()?
+                .parse()
+                .ok()
+        };
+        if let Some(x) = attr("x") {
+            let anchored_end = text
+                .split('>')
+                .next()
+                .unwrap()
+                .contains("text-anchor=\"end\"");
+            assert!(
+                anchored_end || x < width - 30.0,
+                "label at x = {x} of {width}: {text}"
+            );
+        }
+    }
+    // Only the frames in the window are drawn: fewer points than all 60.
+    let all = dir.join("all");
+    track(&[
+        "plot",
+        "--config",
+        &d("config.toml"),
+        "--out",
+        &all.to_string_lossy(),
+        "-q",
+    ]);
+    let full = std::fs::read_to_string(all.join("birds_eye.svg")).unwrap();
+    assert!(svg.len() < full.len());
+    // A config given as --cameras says to use --config.
+    let out = Command::new(BIN)
+        .args([
+            "plot",
+            "--cameras",
+            &d("config.toml"),
+            "--tracks",
+            &d("tracks.csv"),
+            "--out",
+            &d("x"),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--config"), "{err}");
+}
