@@ -23,6 +23,7 @@ fn main() -> ExitCode {
         Some(Command::Stream(args)) => commands::stream(&args),
         Some(Command::Plot(args)) => commands::plot(&args),
         Some(Command::Cameras(args)) => commands::cameras(&args),
+        Some(Command::ConfigReference(args)) => commands::config_reference(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -48,6 +48,18 @@ pub enum Command {
     /// Check a calibration: each camera's centre, direction, floor area seen,
     /// where the world origin lands, and warnings about units and axes.
     Cameras(CamerasArgs),
+    /// Print the README's configuration tables, rendered from the code's
+    /// list of keys (`--update README.md` rewrites them in place).
+    #[command(hide = true)]
+    ConfigReference(ConfigReferenceArgs),
+}
+
+/// `track config-reference` (hidden: for maintainers).
+#[derive(Debug, Args)]
+pub struct ConfigReferenceArgs {
+    /// Rewrite the generated tables of this Markdown file in place.
+    #[arg(long, value_name = "FILE")]
+    pub update: Option<PathBuf>,
 }
 
 /// `track run`.

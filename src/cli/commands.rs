@@ -1,11 +1,11 @@
 //! One function per subcommand: turn CLI arguments into library calls and
 //! print the results.
 
-use crate::cli::args::PlotArgs;
 use crate::cli::args::{
     CamerasArgs, ConvertArgs, DemoArgs, DistanceArg, EvalArgs, EvalPoseArgs, JointsArg, RunArgs,
     SimulateArgs, StreamArgs,
 };
+use crate::cli::args::{ConfigReferenceArgs, PlotArgs};
 use std::io::{BufReader, Write};
 use std::path::{Path, PathBuf};
 use track::app::config::{Config, SimulationConfig};
@@ -481,6 +481,21 @@ fn calibration_not_config(file: &Path) -> Result<()> {
                 ),
             ));
         }
+    }
+    Ok(())
+}
+
+/// `track config-reference`: the README's tables from the code.
+pub fn config_reference(args: &ConfigReferenceArgs) -> Result<()> {
+    use track::app::config::reference;
+    let Some(file) = &args.update else {
+        return print_out(&reference::all_tables());
+    };
+    let text = std::fs::read_to_string(file).map_err(|e| Error::io(file, e))?;
+    let new = reference::update(&text).map_err(|m| Error::input(file, None, m))?;
+    if new != text {
+        std::fs::write(file, new).map_err(|e| Error::io(file, e))?;
+        eprintln!("{}: tables updated", file.display());
     }
     Ok(())
 }

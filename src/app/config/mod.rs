@@ -6,6 +6,7 @@
 
 mod inputs;
 mod output;
+pub mod reference;
 mod simulation;
 
 pub use crate::model::area::Area;
