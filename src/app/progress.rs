@@ -53,9 +53,10 @@ impl Progress {
 }
 
 /// The frame total an input announces through `size_hint`, when it is exact.
-/// Readers that know their length up front (MOTChallenge's frame range,
-/// OpenPose's file list, the simulator's frame count) report it; a stream
-/// (JSON Lines) does not, and gets no ETA.
+/// Every reader of a whole recording knows its length up front and reports
+/// it (MOTChallenge's frame range, the file lists of OpenPose, EasyMocap and
+/// MMPose folders, the grouped records of AlphaPose and MMPose files, the
+/// simulator's frame count); a stream (JSON Lines) does not, and gets no ETA.
 pub fn known_length<I: Iterator + ?Sized>(frames: &I) -> Option<usize> {
     match frames.size_hint() {
         (lo, Some(hi)) if lo == hi && lo > 0 => Some(lo),

@@ -275,30 +275,50 @@ pub fn list_numbered(
 }
 
 /// A lazy stream over per-frame files, one map per camera: a camera without
-/// a file for a frame is off. `read` parses one file.
-pub fn folder_stream<F>(files: Vec<BTreeMap<i64, PathBuf>>, mut read: F) -> FrameStream
+/// a file for a frame is off. `read` parses one file. Its `size_hint` is
+/// exact (the progress bar's total and ETA come from it).
+pub fn folder_stream<F>(files: Vec<BTreeMap<i64, PathBuf>>, read: F) -> FrameStream
 where
     F: FnMut(&Path) -> Result<Vec<Detection>> + Send + 'static,
 {
     let mut numbers: Vec<i64> = files.iter().flat_map(|m| m.keys().copied()).collect();
     numbers.sort_unstable();
     numbers.dedup();
-    let mut files = files;
-    let mut numbers = numbers.into_iter();
-    let mut failed = false;
-    Box::new(std::iter::from_fn(move || {
-        if failed {
+    Box::new(FolderStream {
+        files,
+        numbers: numbers.into_iter(),
+        read,
+        failed: false,
+    })
+}
+
+/// See [`folder_stream`].
+struct FolderStream<F> {
+    files: Vec<BTreeMap<i64, PathBuf>>,
+    numbers: std::vec::IntoIter<i64>,
+    read: F,
+    failed: bool,
+}
+
+impl<F> Iterator for FolderStream<F>
+where
+    F: FnMut(&Path) -> Result<Vec<Detection>>,
+{
+    type Item = Result<Frame>;
+
+    fn next(&mut self) -> Option<Result<Frame>> {
+        if self.failed {
             return None;
         }
-        let number = numbers.next()?;
-        let mut views = Vec::with_capacity(files.len());
-        for m in files.iter_mut() {
+        let number = self.numbers.next()?;
+        let mut views = Vec::with_capacity(self.files.len());
+        for m in self.files.iter_mut() {
             let view = match m.remove(&number) {
                 None => None,
-                Some(path) => match read(&path) {
+                Some(path) => match (self.read)(&path) {
                     Ok(d) => Some(d),
                     Err(e) => {
-                        failed = true;
+                        self.failed = true;
                         return Some(Err(e));
                     }
                 },
@@ -306,7 +326,16 @@ where
             views.push(view);
         }
         Some(Ok(Frame { number, views }))
-    }))
+    }
+
+    /// Exact: one frame per distinct file number, none after an error.
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        if self.failed {
+            (0, Some(0))
+        } else {
+            self.numbers.size_hint()
+        }
+    }
 }
 
 /// Builds the padded box of one person, or `None` when the person has too
