@@ -7,6 +7,7 @@
 use nalgebra::Vector3;
 use serde::Serialize;
 
+use crate::model::area::Area;
 use crate::model::camera::Camera;
 
 /// Floor points farther than this depth (metres) are clipped off, so a
@@ -29,6 +30,9 @@ pub struct CameraReport {
     pub floor_polygon: Vec<[f64; 2]>,
     /// Area of that polygon in square metres.
     pub floor_area: f64,
+    /// The part of it inside the room (the config's `[area]`, or the
+    /// simulated walking area), square metres; `None` without a room.
+    pub floor_area_in_room: Option<f64>,
     /// Pixel of the world origin, `None` when it is behind the camera.
     pub origin_pixel: Option<[f64; 2]>,
     /// Whether that pixel lies inside the image.
@@ -41,14 +45,69 @@ pub struct CameraReport {
 
 /// Reports on every camera.
 pub fn report(cameras: &[Camera]) -> Vec<CameraReport> {
-    cameras.iter().map(report_one).collect()
+    report_in(cameras, None)
 }
 
-fn report_one(cam: &Camera) -> CameraReport {
+/// Reports on every camera, with the floor seen also clipped to `room`
+/// (a floor polygon, e.g. [`room_polygon`] of the config's `[area]`).
+pub fn report_in(cameras: &[Camera], room: Option<&[[f64; 2]]>) -> Vec<CameraReport> {
+    cameras.iter().map(|c| report_one(c, room)).collect()
+}
+
+/// Half the side, metres, that stands in for an unbounded side of `[area]`.
+const UNBOUNDED: f64 = 1e4;
+
+/// `[area]` as a floor polygon; a side left unbounded stays (practically)
+/// unbounded.
+pub fn room_polygon(area: &Area) -> Vec<[f64; 2]> {
+    if let Some(p) = &area.polygon {
+        return p.clone();
+    }
+    let [x0, x1] = area.x.unwrap_or([-UNBOUNDED, UNBOUNDED]);
+    let [y0, y1] = area.y.unwrap_or([-UNBOUNDED, UNBOUNDED]);
+    vec![[x0, y0], [x1, y0], [x1, y1], [x0, y1]]
+}
+
+/// `subject` (any simple polygon) clipped by the convex polygon `clip`
+/// (Sutherland-Hodgman; either orientation).
+fn clip_polygon(subject: &[[f64; 2]], clip: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    let n = clip.len();
+    if n < 3 {
+        return Vec::new();
+    }
+    let orientation = signed_area(clip).signum();
+    let side = |a: [f64; 2], b: [f64; 2], p: [f64; 2]| {
+        orientation * ((b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]))
+    };
+    let mut out = subject.to_vec();
+    for i in 0..n {
+        let (a, b) = (clip[i], clip[(i + 1) % n]);
+        let input = std::mem::take(&mut out);
+        for j in 0..input.len() {
+            let (p, q) = (input[j], input[(j + 1) % input.len()]);
+            let (sp, sq) = (side(a, b, p), side(a, b, q));
+            if sp >= 0.0 {
+                out.push(p);
+            }
+            if (sp >= 0.0) != (sq >= 0.0) {
+                let t = sp / (sp - sq);
+                out.push([p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])]);
+            }
+        }
+        if out.is_empty() {
+            break;
+        }
+    }
+    out
+}
+
+fn report_one(cam: &Camera, room: Option<&[[f64; 2]]>) -> CameraReport {
     let c = cam.centre;
     let d = cam.axis();
     let floor_polygon = floor_polygon(cam);
     let floor_area = polygon_area(&floor_polygon);
+    // The room may be concave; the floor seen is convex, so it clips.
+    let floor_area_in_room = room.map(|r| polygon_area(&clip_polygon(r, &floor_polygon)));
     let origin_pixel = cam.project(&Vector3::zeros()).map(|p| [p.x, p.y]);
     let origin_in_image = origin_pixel
         .is_some_and(|[u, v]| (0.0..=cam.width).contains(&u) && (0.0..=cam.height).contains(&v));
@@ -84,6 +143,7 @@ fn report_one(cam: &Camera) -> CameraReport {
         tilt_down_deg: (-d.z).clamp(-1.0, 1.0).asin().to_degrees(),
         floor_polygon,
         floor_area,
+        floor_area_in_room,
         origin_pixel,
         origin_in_image,
         distortion: cam.distortion.map(|d| format!("{d:?}")),
@@ -134,6 +194,11 @@ pub fn floor_polygon(cam: &Camera) -> Vec<[f64; 2]> {
 
 /// Shoelace area.
 fn polygon_area(poly: &[[f64; 2]]) -> f64 {
+    signed_area(poly).abs()
+}
+
+/// Shoelace area, positive counter-clockwise.
+fn signed_area(poly: &[[f64; 2]]) -> f64 {
     let n = poly.len();
     if n < 3 {
         return 0.0;
@@ -144,7 +209,7 @@ fn polygon_area(poly: &[[f64; 2]]) -> f64 {
             a[0] * b[1] - b[0] * a[1]
         })
         .sum();
-    0.5 * s.abs()
+    0.5 * s
 }
 
 /// The report as text, one block per camera.
@@ -169,10 +234,16 @@ pub fn format_report(reports: &[CameraReport]) -> String {
                 y0 = y0.min(p[1]);
                 y1 = y1.max(p[1]);
             }
-            out.push_str(&format!(
-                "  floor seen  {:.1} m^2, x [{x0:.2}, {x1:.2}], y [{y0:.2}, {y1:.2}] (clipped at {MAX_FLOOR_DEPTH} m depth)\n",
-                r.floor_area
-            ));
+            match r.floor_area_in_room {
+                Some(a) => out.push_str(&format!(
+                    "  floor seen  {a:.1} m^2 of the room ({:.1} m^2 in all to {MAX_FLOOR_DEPTH} m depth, x [{x0:.2}, {x1:.2}], y [{y0:.2}, {y1:.2}])\n",
+                    r.floor_area
+                )),
+                None => out.push_str(&format!(
+                    "  floor seen  {:.1} m^2, x [{x0:.2}, {x1:.2}], y [{y0:.2}, {y1:.2}] (clipped at {MAX_FLOOR_DEPTH} m depth; a config's [area] would bound it)\n",
+                    r.floor_area
+                )),
+            }
         }
         match r.origin_pixel {
             Some([u, v]) => out.push_str(&format!(
@@ -193,4 +264,37 @@ pub fn format_report(reports: &[CameraReport]) -> String {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn clipping_keeps_the_overlap_in_either_orientation() {
+        let square =
+            |x0: f64, y0: f64, s: f64| vec![[x0, y0], [x0 + s, y0], [x0 + s, y0 + s], [x0, y0 + s]];
+        let a = square(0.0, 0.0, 4.0);
+        let b = square(2.0, 1.0, 4.0);
+        assert!((polygon_area(&clip_polygon(&a, &b)) - 6.0).abs() < 1e-12);
+        let reversed: Vec<_> = b.iter().rev().copied().collect();
+        assert!((polygon_area(&clip_polygon(&a, &reversed)) - 6.0).abs() < 1e-12);
+        assert_eq!(clip_polygon(&a, &square(10.0, 10.0, 1.0)).len(), 0);
+        // A concave room (an L of 3 unit squares) in a big convex view.
+        let l = vec![
+            [0.0, 0.0],
+            [2.0, 0.0],
+            [2.0, 1.0],
+            [1.0, 1.0],
+            [1.0, 2.0],
+            [0.0, 2.0],
+        ];
+        assert!((polygon_area(&clip_polygon(&l, &square(-5.0, -5.0, 20.0))) - 3.0).abs() < 1e-12);
+        let half = room_polygon(&Area {
+            x: Some([0.0, 1.0]),
+            y: None,
+            polygon: None,
+        });
+        assert!((polygon_area(&clip_polygon(&half, &a)) - 4.0).abs() < 1e-9);
+    }
 }

@@ -357,13 +357,22 @@ pub struct PlotArgs {
 /// `track cameras`.
 #[derive(Debug, Args)]
 pub struct CamerasArgs {
-    /// Config whose `[cameras]` is read.
+    /// A calibration file (any format `[cameras]` reads, detected), instead
+    /// of a config.
+    #[arg(
+        value_name = "CALIBRATION",
+        conflicts_with = "config",
+        required_unless_present = "config"
+    )]
+    pub file: Option<PathBuf>,
+    /// Config whose `[cameras]` is read; its `[area]` (or simulated area)
+    /// bounds the floor area reported.
     #[arg(short, long, value_name = "FILE")]
-    pub config: PathBuf,
+    pub config: Option<PathBuf>,
     /// Override a config value: `--set cameras.scale=0.001` (repeatable).
-    #[arg(long = "set", value_name = "KEY=VALUE")]
+    #[arg(long = "set", value_name = "KEY=VALUE", requires = "config")]
     pub set: Vec<String>,
-    /// Print one JSON array instead of the text report.
+    /// Print one JSON object (`cameras`: one report each) instead of the text.
     #[arg(long)]
     pub json: bool,
 }

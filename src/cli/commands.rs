@@ -444,13 +444,37 @@ pub fn convert(args: &ConvertArgs) -> Result<()> {
 
 /// `track cameras`: the calibration sanity report (warnings do not fail).
 pub fn cameras(args: &CamerasArgs) -> Result<()> {
-    let cfg = Config::load_with(&args.config, &args.set)?;
-    let cameras = source::cameras(&cfg)?;
-    let reports = track::app::camera_report::report(&cameras);
+    use track::app::camera_report::{self, room_polygon};
+    let (cameras, room) = match (&args.file, &args.config) {
+        (Some(file), _) => {
+            calibration_not_config(file)?;
+            (track::io::load_cameras(file)?, None)
+        }
+        (None, Some(path)) => {
+            let cfg = Config::load_with(path, &args.set)?;
+            let room = match (&cfg.area, &cfg.simulation) {
+                (Some(area), _) => Some(room_polygon(area)),
+                (None, Some(sim)) => {
+                    let [x0, x1, y0, y1] = sim.floor_area();
+                    Some(vec![[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
+                }
+                (None, None) => None,
+            };
+            (source::cameras(&cfg)?, room)
+        }
+        (None, None) => {
+            return Err(Error::config(
+                "<command line>",
+                "--config",
+                "give a calibration file or --config FILE",
+            ))
+        }
+    };
+    let reports = camera_report::report_in(&cameras, room.as_deref());
     if args.json {
         print_out(&json(&serde_json::json!({ "cameras": reports }))?)
     } else {
-        print_out(&track::app::camera_report::format_report(&reports))
+        print_out(&camera_report::format_report(&reports))
     }
 }
 

@@ -1155,3 +1155,47 @@ fn several_configs_run_in_one_process_and_each_failure_is_reported() {
     assert_eq!(out.status.code(), Some(2));
     assert!(stderr(&out).contains("--tracks"), "{}", stderr(&out));
 }
+
+#[test]
+fn cameras_reads_a_calibration_directly_and_clips_the_floor_to_the_room() {
+    let dir = dataset("cameras_room", None);
+    let cams = dir.join("cameras.json");
+    let out = track(&["cameras", cams.to_str().unwrap(), "--json"]);
+    let direct = versioned_json(&out);
+    let reports = direct["cameras"].as_array().unwrap();
+    assert_eq!(reports.len(), 4);
+    assert!(reports.iter().all(|r| r["floor_area_in_room"].is_null()));
+    let text = track(&["cameras", cams.to_str().unwrap()]);
+    assert!(String::from_utf8_lossy(&text.stdout).contains("camera sim1"));
+    // With a 2 x 3 m [area], each camera sees at most 6 m^2 of it.
+    let cfg = std::fs::read_to_string(dir.join("config.toml")).unwrap();
+    let cfg = write(
+        &dir,
+        "room.toml",
+        &format!("{cfg}\n[area]\nx = [2.0, 4.0]\ny = [1.5, 4.5]\n"),
+    );
+    let out = track(&["cameras", "--config", cfg.to_str().unwrap(), "--json"]);
+    let room = versioned_json(&out);
+    for r in room["cameras"].as_array().unwrap() {
+        let (all, inside) = (
+            r["floor_area"].as_f64().unwrap(),
+            r["floor_area_in_room"].as_f64().unwrap(),
+        );
+        assert!(inside > 0.5 && inside <= 6.0 + 1e-9 && inside < all, "{r}");
+    }
+    let out = track(&["cameras", "--config", cfg.to_str().unwrap()]);
+    assert!(
+        String::from_utf8_lossy(&out.stdout).contains("of the room"),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    // Neither, or both: a usage error.
+    assert_eq!(track(&["cameras"]).status.code(), Some(2));
+    let both = track(&[
+        "cameras",
+        cams.to_str().unwrap(),
+        "--config",
+        cfg.to_str().unwrap(),
+    ]);
+    assert_eq!(both.status.code(), Some(2));
+}
