@@ -90,10 +90,11 @@ fn track_frames_here(
     let start = Instant::now();
     let schedule = source::camera_off_schedule(cfg, &cameras)?;
     let expected = cfg.detections.keypoints.count();
-    let (mut tracks_out, mut poses_out) = io::create_writers(
+    let (mut tracks_out, mut poses_out) = io::create_writers_with(
         cfg.output.format,
         cfg.output.tracks.as_deref(),
         cfg.output.poses.as_deref(),
+        cfg.output.track_columns(),
     )?;
     let mut tracker = cfg.tracker(cameras);
     let mut progress = Progress::new(opts.progress, known_length(&frames));

@@ -45,32 +45,52 @@ pub struct StreamSummary {
 
 /// One output line.
 #[derive(Serialize)]
-struct Line<'a> {
+struct Line {
     frame: i64,
-    tracks: Vec<TrackLine<'a>>,
+    tracks: Vec<TrackLine>,
     latency_ms: f64,
 }
 
+/// One track of a line: the tracks CSV's values at its precision (5
+/// decimals), keypoints as `[x, y, z, observed]` with `observed` a bool, and
+/// the optional columns of `[output]` (schema in `docs/formats.md`).
 #[derive(Serialize)]
-struct TrackLine<'a> {
+struct TrackLine {
     id: u64,
-    centre: &'a [f64; 3],
-    half: &'a [f64; 3],
-    /// `[x, y, z, observed]` with `observed` 1 or 0, so every entry is a
-    /// plain number array.
-    keypoints: Vec<[f64; 4]>,
+    centre: [f64; 3],
+    half: [f64; 3],
+    #[serde(skip_serializing_if = "Option::is_none")]
+    velocity: Option<[f64; 3]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    centre_std: Option<[f64; 3]>,
+    keypoints: Vec<(f64, f64, f64, bool)>,
 }
 
-impl<'a> TrackLine<'a> {
-    fn new(e: &'a TrackEstimate) -> Self {
+/// `v` at the CSV's 5 decimals (formatted and read back, so the digits are
+/// those of the CSV).
+fn csv_precision(v: f64) -> f64 {
+    format!("{v:.5}").parse().unwrap_or(v)
+}
+
+fn fixed3(v: [f64; 3]) -> [f64; 3] {
+    v.map(csv_precision)
+}
+
+impl TrackLine {
+    fn new(e: &TrackEstimate, columns: io::TrackColumns) -> Self {
         TrackLine {
             id: e.id,
-            centre: &e.centre,
-            half: &e.half,
+            centre: fixed3(e.centre),
+            half: fixed3(e.half),
+            velocity: columns.velocity.then(|| fixed3(e.velocity)),
+            centre_std: columns.covariance.then(|| fixed3(e.centre_std)),
             keypoints: e
                 .keypoints
                 .iter()
-                .map(|&([x, y, z], seen)| [x, y, z, f64::from(u8::from(seen))])
+                .map(|&(p, seen)| {
+                    let [x, y, z] = fixed3(p);
+                    (x, y, z, seen)
+                })
                 .collect(),
         }
     }
@@ -93,6 +113,7 @@ where
     let expected = cfg.detections.keypoints.count();
     let frames = io::frames_from_reader(input, input_name, &cameras);
     let mut tracker = cfg.tracker(cameras);
+    let columns = cfg.output.track_columns();
     let mut latencies = Vec::new();
     let mut output_closed = false;
     for frame in frames {
@@ -108,7 +129,10 @@ where
         let estimates = tracker.step(&frame);
         let mut line = Line {
             frame: frame.number,
-            tracks: estimates.iter().map(TrackLine::new).collect(),
+            tracks: estimates
+                .iter()
+                .map(|e| TrackLine::new(e, columns))
+                .collect(),
             latency_ms: 0.0,
         };
         line.latency_ms = t0.elapsed().as_secs_f64() * 1e3;

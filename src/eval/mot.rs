@@ -67,15 +67,16 @@ pub fn read_boxes(path: &Path) -> Result<Vec<BoxRow>> {
     let is_csv = lines
         .peek()
         .is_some_and(|(_, l)| l.to_ascii_lowercase().starts_with("frame"));
+    let mut columns = TRACKS_HEADER.len();
     if is_csv {
         let (n, header) = lines.next().unwrap_or_default();
-        check_tracks_header(path, n, header)?;
+        columns = check_tracks_header(path, n, header)?;
     }
     let mut first_line: HashMap<(i64, u64), usize> = HashMap::new();
     let mut rows = Vec::new();
     for (n, line) in lines {
         let row = if is_csv {
-            parse_tracks_line(path, n, line)?
+            parse_tracks_line(path, n, line, columns)?
         } else {
             parse_mot_line(path, n, line)?
         };
@@ -95,20 +96,22 @@ pub fn read_boxes(path: &Path) -> Result<Vec<BoxRow>> {
     Ok(rows)
 }
 
-/// Rejects a tracks CSV whose header is not exactly [`TRACKS_HEADER`].
-fn check_tracks_header(path: &Path, line: usize, header: &str) -> Result<()> {
+/// Rejects a tracks CSV whose header is not [`TRACKS_HEADER`] (plus the
+/// optional columns our writer adds, which are not read); returns the
+/// number of columns.
+fn check_tracks_header(path: &Path, line: usize, header: &str) -> Result<usize> {
     let names: Vec<&str> = header.split(',').map(str::trim).collect();
-    if names != TRACKS_HEADER {
+    if crate::io::TrackColumns::from_header(&names).is_none() {
         return Err(Error::input(
             path,
             Some(line),
             format!(
-                "header is `{header}`, expected `{}`",
+                "header is `{header}`, expected `{}` (optionally with vx,vy,vz and std_x,std_y,std_z)",
                 TRACKS_HEADER.join(",")
             ),
         ));
     }
-    Ok(())
+    Ok(names.len())
 }
 
 /// One row of the MOT world layout (13 whitespace-separated columns).
@@ -143,16 +146,14 @@ fn parse_mot_line(path: &Path, line: usize, text: &str) -> Result<BoxRow> {
 }
 
 /// One row of our tracks CSV (8 comma-separated columns).
-fn parse_tracks_line(path: &Path, line: usize, text: &str) -> Result<BoxRow> {
+fn parse_tracks_line(path: &Path, line: usize, text: &str, columns: usize) -> Result<BoxRow> {
     let fields: Vec<&str> = text.split(',').map(str::trim).collect();
-    if fields.len() != TRACKS_HEADER.len() {
+    if fields.len() != columns {
         return Err(Error::input(
             path,
             Some(line),
             format!(
-                "expected {} comma-separated columns ({}), found {}",
-                TRACKS_HEADER.len(),
-                TRACKS_HEADER.join(","),
+                "expected {columns} comma-separated columns (as the header), found {}",
                 fields.len()
             ),
         ));

@@ -29,5 +29,5 @@ pub use detections::jsonl::{frames_from_reader, JsonlWriter};
 pub use detections::{open_detections, DetectionFormat, FrameRule, FrameStream, ReadOptions};
 pub(crate) use files::read_text;
 pub use files::AtomicFile;
-pub use output::csv::{PoseCsvWriter, TrackCsvWriter};
-pub use output::{create_writers, OutputFormat, ResultWriter};
+pub use output::csv::{PoseCsvWriter, TrackColumns, TrackCsvWriter};
+pub use output::{create_writers, create_writers_with, OutputFormat, ResultWriter};

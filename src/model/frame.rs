@@ -34,7 +34,7 @@ pub struct Frame {
 }
 
 /// The estimate of one track at one frame, as written to the outputs.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct TrackEstimate {
     /// Stable positive identity.
     pub id: u64,
@@ -45,4 +45,9 @@ pub struct TrackEstimate {
     /// 3D keypoints `(position, observed)`: `observed` is false for joints
     /// that were never measured and still sit where the template put them.
     pub keypoints: Vec<([f64; 3], bool)>,
+    /// Velocity of the centre, metres per second.
+    pub velocity: [f64; 3],
+    /// Standard deviation of the centre along x, y, z (square roots of the
+    /// diagonal of its covariance), metres.
+    pub centre_std: [f64; 3],
 }

@@ -600,10 +600,13 @@ impl Tracker {
             .filter(|t| t.is_active())
             .map(|t| {
                 let (c, h) = (t.kin.centre(), t.kin.half_axes());
+                let (v, p) = (t.kin.velocity(), &t.kin.cov);
                 TrackEstimate {
                     id: t.id,
                     centre: [c.x, c.y, c.z],
                     half: [h.x, h.y, h.z],
+                    velocity: [v.x, v.y, v.z],
+                    centre_std: [0, 1, 2].map(|i| p[(i, i)].max(0.0).sqrt()),
                     keypoints: t
                         .keypoints
                         .iter()

@@ -1199,3 +1199,82 @@ fn cameras_reads_a_calibration_directly_and_clips_the_floor_to_the_room() {
     ]);
     assert_eq!(both.status.code(), Some(2));
 }
+
+#[test]
+fn velocity_and_covariance_columns_in_csv_and_stream_agree() {
+    let dir = dataset("columns", Some(Skeleton::body25()));
+    let cfg = dir.join("config.toml");
+    let text = std::fs::read_to_string(&cfg).unwrap();
+    let text = text.replace(
+        "[output]\n",
+        "[output]\nvelocity = true\ncovariance = true\n",
+    );
+    assert!(text.contains("velocity = true"), "{text}");
+    let cfg = write(&dir, "columns.toml", &text);
+    let out = track(&["--config", cfg.to_str().unwrap(), "-q"]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let csv = std::fs::read_to_string(dir.join("tracks.csv")).unwrap();
+    let header = csv.lines().next().unwrap();
+    assert_eq!(
+        header,
+        "frame,id,x,y,z,half_x,half_y,half_z,vx,vy,vz,std_x,std_y,std_z"
+    );
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    for r in &rows {
+        let f: Vec<f64> = r.split(',').map(|v| v.parse().unwrap()).collect();
+        assert_eq!(f.len(), 14, "{r}");
+        assert!(f[11..].iter().all(|s| *s > 0.0 && *s < 1.0), "std: {r}");
+        assert!(f[8..11].iter().all(|v| v.abs() < 5.0), "velocity: {r}");
+    }
+    // The extra columns do not stop eval from reading the file.
+    let out = track(&[
+        "eval",
+        "--gt",
+        dir.join("gt_world.txt").to_str().unwrap(),
+        "--tracks",
+        dir.join("tracks.csv").to_str().unwrap(),
+        "-q",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+
+    let input = std::fs::File::open(dir.join("detections.jsonl")).unwrap();
+    let out = Command::new(BIN)
+        .args(["stream", "--config", cfg.to_str().unwrap(), "-q"])
+        .stdin(Stdio::from(input))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let f = |v: &serde_json::Value| format!("{:.5}", v.as_f64().unwrap());
+    let mut streamed = Vec::new();
+    for line in String::from_utf8(out.stdout).unwrap().lines() {
+        let l: serde_json::Value = serde_json::from_str(line).unwrap();
+        for t in l["tracks"].as_array().unwrap() {
+            let mut cells = vec![l["frame"].to_string(), t["id"].to_string()];
+            for key in ["centre", "half", "velocity", "centre_std"] {
+                cells.extend(t[key].as_array().unwrap().iter().map(f));
+            }
+            // The stream's numbers carry the CSV's digits, no more.
+            for key in ["centre", "half", "velocity", "centre_std"] {
+                for v in t[key].as_array().unwrap() {
+                    let text = v.to_string();
+                    let decimals = text.split('.').nth(1).map_or(0, str::len);
+                    assert!(decimals <= 5, "{key}: {text}");
+                }
+            }
+            for kp in t["keypoints"].as_array().unwrap() {
+                assert!(kp[3].is_boolean(), "observed is a bool: {kp}");
+            }
+            streamed.push(cells.join(","));
+        }
+    }
+    assert_eq!(streamed, rows);
+    // Optional columns are CSV-only.
+    let mot = write(
+        &dir,
+        "mot.toml",
+        &text.replace("[output]\n", "[output]\nformat = \"mot\"\n"),
+    );
+    let out = track(&["--config", mot.to_str().unwrap(), "-q"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("output.velocity"), "{}", stderr(&out));
+}

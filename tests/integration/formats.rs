@@ -493,6 +493,7 @@ fn mot_and_easymocap_exports() {
         centre: [1.0, 2.0, 0.9],
         half: [0.3, 0.3, 0.9],
         keypoints: vec![([1.0, 2.0, 1.7], true), ([1.0, 2.0, 0.1], false)],
+        ..TrackEstimate::default()
     };
     let kp_dir = dir.join("keypoints3d");
     std::fs::create_dir_all(&kp_dir).unwrap();

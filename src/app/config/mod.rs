@@ -177,6 +177,15 @@ impl Config {
         if let Some(area) = &self.area {
             area.validate().or_else(|m| err("area", &m))?;
         }
+        let extra = [
+            ("output.velocity", self.output.velocity),
+            ("output.covariance", self.output.covariance),
+        ];
+        for (key, on) in extra {
+            if on && self.output.format != crate::io::OutputFormat::Csv {
+                return err(key, "only the csv tracks have optional columns: set format = \"csv\" or leave it out");
+            }
+        }
         for (i, off) in self.camera_off.iter().enumerate() {
             if off.to < off.from {
                 return err(&format!("camera_off[{i}].to"), "is before `from`");

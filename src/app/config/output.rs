@@ -17,4 +17,23 @@ pub struct OutputConfig {
     /// Default `"csv"`.
     #[serde(default)]
     pub format: crate::io::OutputFormat,
+    /// Add the centre's velocity `vx,vy,vz` (m/s) to the tracks (CSV and
+    /// `track stream`). Default false.
+    #[serde(default)]
+    pub velocity: bool,
+    /// Add the centre's standard deviations `std_x,std_y,std_z` (m, the
+    /// square roots of its covariance's diagonal) to the tracks. Default
+    /// false.
+    #[serde(default)]
+    pub covariance: bool,
+}
+
+impl OutputConfig {
+    /// The optional track columns these keys ask for.
+    pub fn track_columns(&self) -> crate::io::TrackColumns {
+        crate::io::TrackColumns {
+            velocity: self.velocity,
+            covariance: self.covariance,
+        }
+    }
 }

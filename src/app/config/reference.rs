@@ -341,6 +341,20 @@ const OUTPUT: &[Key] = &[
         valid: r##""##,
         doc: r##"`"csv"` (our CSVs: `tracks` and `poses` above), `"mot"` (tracks in the MOT world layout `frame id -1 -1 -1 -1 -1 x y z half_x half_y half_z`) or `"easymocap"` (poses as a folder of EasyMocap `keypoints3d` files `<frame:06d>.json`); see `docs/formats.md`."##,
     },
+    Key {
+        key: "velocity",
+        default: r##"false"##,
+        note: r##""##,
+        valid: r##""##,
+        doc: r##"Add the centre's velocity `vx,vy,vz` (m/s) to the tracks CSV and to `track stream`'s tracks (`velocity`). `format = "csv"` only."##,
+    },
+    Key {
+        key: "covariance",
+        default: r##"false"##,
+        note: r##""##,
+        valid: r##""##,
+        doc: r##"Add the centre's standard deviations `std_x,std_y,std_z` (m: the square roots of the diagonal of its covariance) to the tracks CSV and to `track stream`'s tracks (`centre_std`). `format = "csv"` only. Schema: `docs/formats.md`."##,
+    },
 ];
 
 const AREA: &[Key] = &[

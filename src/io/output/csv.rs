@@ -56,21 +56,72 @@ fn check_tracks<'a>(
     Ok(sorted)
 }
 
+/// The columns every tracks CSV has.
+pub const TRACK_COLUMNS: [&str; 8] = ["frame", "id", "x", "y", "z", "half_x", "half_y", "half_z"];
+/// The optional velocity columns (`[output] velocity`), after those.
+pub const VELOCITY_COLUMNS: [&str; 3] = ["vx", "vy", "vz"];
+/// The optional centre-std columns (`[output] covariance`), last.
+pub const STD_COLUMNS: [&str; 3] = ["std_x", "std_y", "std_z"];
+
+/// Optional columns of the tracks output (CSV and `track stream`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct TrackColumns {
+    /// The centre's velocity `vx,vy,vz`, m/s.
+    pub velocity: bool,
+    /// The centre's standard deviations `std_x,std_y,std_z`, m.
+    pub covariance: bool,
+}
+
+impl TrackColumns {
+    /// The header names, in order.
+    pub fn header(&self) -> Vec<&'static str> {
+        let mut names = TRACK_COLUMNS.to_vec();
+        if self.velocity {
+            names.extend(VELOCITY_COLUMNS);
+        }
+        if self.covariance {
+            names.extend(STD_COLUMNS);
+        }
+        names
+    }
+
+    /// The columns a header names, if it is a tracks header.
+    pub fn from_header(names: &[&str]) -> Option<TrackColumns> {
+        [false, true]
+            .into_iter()
+            .flat_map(|velocity| {
+                [false, true].map(|covariance| TrackColumns {
+                    velocity,
+                    covariance,
+                })
+            })
+            .find(|c| c.header() == names)
+    }
+}
+
 /// Writes `frame,id,x,y,z,half_x,half_y,half_z` rows (metres, 5 decimals,
-/// sorted by id within a frame) atomically.
+/// sorted by id within a frame), plus the [`TrackColumns`] asked for,
+/// atomically.
 pub struct TrackCsvWriter {
     out: AtomicFile,
     last_frame: Option<i64>,
+    columns: TrackColumns,
 }
 
 impl TrackCsvWriter {
     /// Creates the (temporary) file and writes the header.
     pub fn create(path: &Path) -> Result<TrackCsvWriter> {
+        TrackCsvWriter::create_with(path, TrackColumns::default())
+    }
+
+    /// [`TrackCsvWriter::create`] with optional columns.
+    pub fn create_with(path: &Path, columns: TrackColumns) -> Result<TrackCsvWriter> {
         let mut out = AtomicFile::create(path)?;
-        writeln!(out, "frame,id,x,y,z,half_x,half_y,half_z").map_err(|e| Error::io(path, e))?;
+        writeln!(out, "{}", columns.header().join(",")).map_err(|e| Error::io(path, e))?;
         Ok(TrackCsvWriter {
             out,
             last_frame: None,
+            columns,
         })
     }
 
@@ -81,12 +132,32 @@ impl TrackCsvWriter {
         for t in sorted {
             let [x, y, z] = t.centre;
             let [hx, hy, hz] = t.half;
-            writeln!(
-                self.out,
+            let mut row = format!(
                 "{frame},{},{x:.5},{y:.5},{z:.5},{hx:.5},{hy:.5},{hz:.5}",
                 t.id
-            )
-            .map_err(|e| Error::io(self.out.path(), e))?;
+            );
+            let extra = [
+                (self.columns.velocity, t.velocity),
+                (self.columns.covariance, t.centre_std),
+            ];
+            if extra
+                .iter()
+                .any(|(on, v)| *on && !v.iter().all(|x| x.is_finite()))
+            {
+                return Err(Error::Internal(format!(
+                    "track {} has a non-finite velocity or std in frame {frame}",
+                    t.id
+                )));
+            }
+            if self.columns.velocity {
+                let [vx, vy, vz] = t.velocity;
+                row.push_str(&format!(",{vx:.5},{vy:.5},{vz:.5}"));
+            }
+            if self.columns.covariance {
+                let [sx, sy, sz] = t.centre_std;
+                row.push_str(&format!(",{sx:.5},{sy:.5},{sz:.5}"));
+            }
+            writeln!(self.out, "{row}").map_err(|e| Error::io(self.out.path(), e))?;
         }
         Ok(())
     }
@@ -151,6 +222,7 @@ mod tests {
             centre: [x, 2.0, 0.9],
             half: [0.3, 0.3, 0.9],
             keypoints: vec![([x, 2.0, 1.7], true), ([x, 2.0, 0.1], false)],
+            ..TrackEstimate::default()
         }
     }
 

@@ -28,7 +28,7 @@ pub mod csv;
 use crate::error::{Error, Result};
 use crate::io::files::{next_temp_number, AtomicFile};
 use crate::model::frame::TrackEstimate;
-use csv::{check_frame, PoseCsvWriter, TrackCsvWriter};
+use csv::{check_frame, PoseCsvWriter, TrackColumns, TrackCsvWriter};
 
 /// `[output] format`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -79,10 +79,20 @@ pub fn create_writers(
     tracks: Option<&Path>,
     poses: Option<&Path>,
 ) -> Result<(Option<BoxedWriter>, Option<BoxedWriter>)> {
+    create_writers_with(format, tracks, poses, TrackColumns::default())
+}
+
+/// [`create_writers`] with optional tracks columns (CSV only).
+pub fn create_writers_with(
+    format: OutputFormat,
+    tracks: Option<&Path>,
+    poses: Option<&Path>,
+    columns: TrackColumns,
+) -> Result<(Option<BoxedWriter>, Option<BoxedWriter>)> {
     let t: Option<BoxedWriter> = match tracks {
         None => None,
         Some(p) if format == OutputFormat::Mot => Some(Box::new(MotWorldWriter::create(p)?)),
-        Some(p) => Some(Box::new(TrackCsvWriter::create(p)?)),
+        Some(p) => Some(Box::new(TrackCsvWriter::create_with(p, columns)?)),
     };
     let q: Option<BoxedWriter> = match poses {
         None => None,
