@@ -4,7 +4,9 @@
 //!
 //! Drawing uses `plotters` with its SVG backend only: its bitmap backend
 //! needs a font rasteriser (system fonts or a bundled TTF) for any text, and
-//! SVG text is rendered by the viewer. Every file is written atomically.
+//! SVG text is rendered by the viewer. A PNG, when asked for, is that SVG
+//! rendered by `resvg` ([`svg_to_png`]) with the system's fonts. Every file
+//! is written atomically.
 //!
 //! Each track is one `<polyline>` of stroke width [`TRACK_WIDTH`] in the
 //! bird's-eye view (nothing else there has that width), so a picture can be
@@ -59,11 +61,14 @@ pub struct PlotInput {
     pub ospa: bool,
     /// OSPA(2) window in frames.
     pub ospa_window: usize,
+    /// Also write each picture as a PNG beside its SVG.
+    pub png: bool,
 }
 
 /// Draws everything `input` asks for into `out` (created if needed) and
 /// returns the files written: `birds_eye.svg`, then `ospa.svg` and
-/// `skeleton_<frame>.svg` when asked for.
+/// `skeleton_<frame>.svg` when asked for, each followed by its `.png` with
+/// [`PlotInput::png`].
 pub fn run(input: &PlotInput, out: &Path) -> Result<Vec<PathBuf>> {
     if let (Some(from), Some(to)) = (input.from, input.to) {
         if to < from {
@@ -92,12 +97,20 @@ pub fn run(input: &PlotInput, out: &Path) -> Result<Vec<PathBuf>> {
     }
     let mut written = Vec::new();
     let mut save = |name: String, svg: String| -> Result<()> {
-        let path = out.join(name);
+        let path = out.join(&name);
         let mut file = AtomicFile::create(&path)?;
         file.write_all(svg.as_bytes())
             .map_err(|e| Error::io(&path, e))?;
         file.commit()?;
         written.push(path);
+        if input.png {
+            let path = out.join(Path::new(&name).with_extension("png"));
+            let mut file = AtomicFile::create(&path)?;
+            file.write_all(&svg_to_png(&svg)?)
+                .map_err(|e| Error::io(&path, e))?;
+            file.commit()?;
+            written.push(path);
+        }
         Ok(())
     };
     save(
@@ -147,6 +160,61 @@ pub fn run(input: &PlotInput, out: &Path) -> Result<Vec<PathBuf>> {
         }
     }
     Ok(written)
+}
+
+/// Families tried, in order, for SVG's generic `sans-serif` (fontdb's own
+/// default, Arial, is missing on most Linux machines).
+const SANS_FAMILIES: [&str; 5] = [
+    "Arial",
+    "Liberation Sans",
+    "DejaVu Sans",
+    "Noto Sans",
+    "FreeSans",
+];
+
+/// Renders one of our SVGs to PNG bytes at its own size, with the system's
+/// fonts (`sans-serif` is the first of [`SANS_FAMILIES`] installed, else any
+/// font). Without any font the text is left out; the drawing is not.
+pub fn svg_to_png(svg: &str) -> Result<Vec<u8>> {
+    use resvg::{tiny_skia, usvg};
+    let fail = |what: &str, e: &dyn std::fmt::Display| Error::Internal(format!("{what}: {e}"));
+    let fonts = usvg::FontdbResolver::new(|| {
+        let mut db = usvg::fontdb::Database::new();
+        db.load_system_fonts();
+        let installed = |name: &str| {
+            db.faces()
+                .any(|f| f.families.iter().any(|(n, _)| n == name))
+        };
+        let family = SANS_FAMILIES
+            .iter()
+            .find(|n| installed(n))
+            .map(|n| n.to_string())
+            .or_else(|| {
+                db.faces()
+                    .next()
+                    .and_then(|f| f.families.first())
+                    .map(|f| f.0.clone())
+            });
+        if let Some(family) = family {
+            db.set_sans_serif_family(family.clone());
+            db.set_serif_family(family);
+        }
+        db
+    });
+    let resolvers = usvg::Resolvers {
+        font: &fonts,
+        ..usvg::Resolvers::default()
+    };
+    let tree = usvg::Tree::from_str(svg, &usvg::Options::default(), &resolvers)
+        .map_err(|e| fail("SVG not readable for PNG", &e))?;
+    let size = tree.size().to_int_size();
+    let mut pixmap = tiny_skia::Pixmap::new(size.width(), size.height()).ok_or_else(|| {
+        Error::Internal(format!("no {}x{} PNG canvas", size.width(), size.height()))
+    })?;
+    resvg::render(&tree, tiny_skia::Transform::default(), &mut pixmap.as_mut());
+    pixmap
+        .encode_png()
+        .map_err(|e| fail("PNG encoding failed", &e))
 }
 
 /// The rectangle `[x0, x1, y0, y1]` as a polygon.

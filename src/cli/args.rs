@@ -346,6 +346,10 @@ pub struct PlotArgs {
     /// Output folder (created if needed).
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
+    /// Also write each picture as a PNG (rendered from the SVG, with the
+    /// system's fonts).
+    #[arg(long)]
+    pub png: bool,
     /// Print `{"files": [...]}` to stdout instead of one path per line on stderr.
     #[arg(long)]
     pub json: bool,

@@ -617,6 +617,7 @@ pub fn plot(args: &PlotArgs) -> Result<()> {
         frames: args.frames.clone(),
         ospa: args.ospa,
         ospa_window: args.window,
+        png: args.png,
     };
     if input.area.is_none() {
         if let Some(a) = cfg.as_ref().and_then(|c| c.area.as_ref()) {

@@ -317,3 +317,54 @@ fn plot_takes_the_config_a_frame_window_and_keeps_labels_on_the_canvas() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("--config"), "{err}");
 }
+
+#[test]
+fn plot_png_is_the_svg_rendered_at_its_size() {
+    let dir = scratch("png");
+    let d = |name: &str| dir.join(name).to_string_lossy().into_owned();
+    track(&[
+        "simulate",
+        "--ring",
+        "3",
+        "--people",
+        "2",
+        "--frames",
+        "20",
+        "--out",
+        &d(""),
+    ]);
+    track(&["--config", &d("config.toml"), "-q"]);
+    let out = dir.join("plots");
+    track(&[
+        "plot",
+        "--config",
+        &d("config.toml"),
+        "--png",
+        "--out",
+        &out.to_string_lossy(),
+        "-q",
+    ]);
+    let svg = std::fs::read_to_string(out.join("birds_eye.svg")).unwrap();
+    let png = std::fs::read(out.join("birds_eye.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    // IHDR: width and height, big-endian, at bytes 16..24.
+    let (w, h) = (
+        u32::from_be_bytes(png[16..20].try_into().unwrap()),
+        u32::from_be_bytes(png[20..24].try_into().unwrap()),
+    );
+    let attr = |name: &str| -> u32 {
+        svg.split(&format!("{name}=\""))
+            .nth(1)
+            .unwrap()
+            .split('"')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    assert_eq!((w, h), (attr("width"), attr("height")));
+    assert!(
+        png.len() > 5_000,
+        "a blank picture compresses to almost nothing"
+    );
+}
