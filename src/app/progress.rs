@@ -56,7 +56,8 @@ impl Progress {
 /// Every reader of a whole recording knows its length up front and reports
 /// it (MOTChallenge's frame range, the file lists of OpenPose, EasyMocap and
 /// MMPose folders, the grouped records of AlphaPose and MMPose files, the
-/// simulator's frame count); a stream (JSON Lines) does not, and gets no ETA.
+/// simulator's frame count, a JSON Lines file counted up front); a stream
+/// (JSON Lines on stdin or from a pipe) does not, and gets no ETA.
 pub fn known_length<I: Iterator + ?Sized>(frames: &I) -> Option<usize> {
     match frames.size_hint() {
         (lo, Some(hi)) if lo == hi && lo > 0 => Some(lo),

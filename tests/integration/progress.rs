@@ -43,7 +43,7 @@ fn readers_that_know_their_length_report_it() {
 }
 
 /// Every reader of a whole recording knows its frame count (the progress
-/// line shows the total and an ETA); only JSON Lines, a stream, does not.
+/// line shows the total and an ETA); JSON Lines only when it is a file.
 #[test]
 fn every_file_reader_reports_an_exact_length() {
     let cams = io::load_cameras(&fixture("cameras.json")).unwrap();
@@ -96,4 +96,29 @@ fn every_file_reader_reports_an_exact_length() {
     .unwrap();
     assert_eq!(known_length(&mm), Some(4));
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_jsonl_file_is_counted_but_a_stream_is_not() {
+    let cams = io::load_cameras(&fixture("cameras.json")).unwrap();
+    let path = fixture("native.jsonl");
+    let expected = io::open_detections(
+        DetectionFormat::Jsonl,
+        std::slice::from_ref(&path),
+        &cams,
+        &ReadOptions::default(),
+    )
+    .unwrap()
+    .count();
+    let mut frames = io::open_detections(
+        DetectionFormat::Jsonl,
+        &[path],
+        &cams,
+        &ReadOptions::default(),
+    )
+    .unwrap();
+    assert!(expected > 1);
+    assert_eq!(known_length(&frames), Some(expected));
+    frames.next().unwrap().unwrap();
+    assert_eq!(frames.size_hint(), (expected - 1, Some(expected - 1)));
 }

@@ -76,7 +76,65 @@ pub fn open(paths: &[PathBuf], cameras: &[Camera]) -> Result<FrameStream> {
         ));
     }
     let file = File::open(path).map_err(|e| Error::io(path, e))?;
-    Ok(frames_from_reader(BufReader::new(file), path, cameras))
+    let frames = frames_from_reader(BufReader::new(file), path, cameras);
+    // A regular file can be read twice: count its frames first, so the
+    // progress line has a total and an ETA. (A pipe or FIFO cannot.)
+    let regular = std::fs::metadata(path).is_ok_and(|m| m.is_file());
+    match regular.then(|| count_frames(path)).flatten() {
+        Some(total) => Ok(Box::new(Counted {
+            inner: frames,
+            left: total,
+        })),
+        None => Ok(frames),
+    }
+}
+
+/// The number of frames in the native file at `path`: the runs of equal
+/// `frame` values, as the stream yields them. `None` on anything the stream
+/// itself will report (unreadable, malformed), so no total is shown.
+fn count_frames(path: &Path) -> Option<usize> {
+    #[derive(Deserialize)]
+    struct FrameOnly {
+        frame: i64,
+    }
+    let reader = BufReader::new(File::open(path).ok()?);
+    let (mut count, mut last) = (0usize, None);
+    for line in reader.lines() {
+        let line = line.ok()?;
+        if line.trim().is_empty() {
+            continue;
+        }
+        let n = serde_json::from_str::<FrameOnly>(&line).ok()?.frame;
+        if last != Some(n) {
+            count += 1;
+            last = Some(n);
+        }
+    }
+    Some(count)
+}
+
+/// A stream whose length was counted up front: its `size_hint` is exact.
+struct Counted {
+    inner: FrameStream,
+    left: usize,
+}
+
+impl Iterator for Counted {
+    type Item = Result<Frame>;
+
+    fn next(&mut self) -> Option<Result<Frame>> {
+        let next = self.inner.next();
+        match &next {
+            Some(Ok(_)) => self.left = self.left.saturating_sub(1),
+            // The stream ends at its first error.
+            _ => self.left = 0,
+        }
+        next
+    }
+
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        (self.left, Some(self.left))
+    }
 }
 
 /// Parses native lines from `reader` as a stream; `source_name` names the
