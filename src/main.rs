@@ -11,7 +11,22 @@ use std::process::ExitCode;
 fn main() -> ExitCode {
     remove_temporaries_on_signal();
     let cli = Cli::parse();
-    match dispatch(cli) {
+    let result = match cli.command {
+        // `run` reports each sequence's failure itself (there may be several)
+        // and returns the exit code.
+        None => return ExitCode::from(commands::run(&cli.run) as u8),
+        Some(Command::Run(args)) => return ExitCode::from(commands::run(&args) as u8),
+        Some(Command::Eval(args)) => commands::eval(&args),
+        Some(Command::EvalPose(args)) => commands::eval_pose(&args),
+        Some(Command::Convert(args)) => commands::convert(&args),
+        Some(Command::Simulate(args)) => commands::simulate(&args),
+        Some(Command::Demo(args)) => commands::demo(&args),
+        Some(Command::Stream(args)) => commands::stream(&args),
+        Some(Command::Plot(args)) => commands::plot(&args),
+        Some(Command::Cameras(args)) => commands::cameras(&args),
+        Some(Command::ConfigReference(args)) => commands::config_reference(&args),
+    };
+    match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");
@@ -35,19 +50,4 @@ fn remove_temporaries_on_signal() {
             std::process::exit(128 + signal);
         }
     });
-}
-
-fn dispatch(cli: Cli) -> track::Result<()> {
-    match cli.command {
-        Some(Command::Run(args)) => commands::run(&args),
-        None => commands::run(&cli.run),
-        Some(Command::Eval(args)) => commands::eval(&args),
-        Some(Command::EvalPose(args)) => commands::eval_pose(&args),
-        Some(Command::Convert(args)) => commands::convert(&args),
-        Some(Command::Simulate(args)) => commands::simulate(&args),
-        Some(Command::Demo(args)) => commands::demo(&args),
-        Some(Command::Stream(args)) => commands::stream(&args),
-        Some(Command::Plot(args)) => commands::plot(&args),
-        Some(Command::Cameras(args)) => commands::cameras(&args),
-    }
 }

@@ -44,6 +44,10 @@ pub struct RunSummary {
 pub struct RunOptions {
     /// Show a progress line on stderr (only when it is a terminal).
     pub progress: bool,
+    /// Run the frame loop on the calling thread (inside the caller's rayon
+    /// pool, if any) instead of a pool of its own: for many sequences run
+    /// side by side ([`crate::app::many`]).
+    pub shared_pool: bool,
 }
 
 /// Runs the whole sequence of `cfg`: its detection files, or with
@@ -67,6 +71,9 @@ pub fn track_frames(
     opts: &RunOptions,
     each: impl FnMut(i64, &[TrackEstimate]) + Send,
 ) -> Result<RunSummary> {
+    if opts.shared_pool {
+        return track_frames_here(cfg, cameras, frames, input, opts, each);
+    }
     // The whole loop runs on the pool's threads (see `frame_loop_pool`).
     let pool = crate::tracker::frame_loop_pool()?;
     pool.install(|| track_frames_here(cfg, cameras, frames, input, opts, each))
@@ -85,10 +92,11 @@ fn track_frames_here(
     source::check_outputs(cfg, &[])?;
     let schedule = source::camera_off_schedule(cfg, &cameras)?;
     let expected = cfg.detections.keypoints.count();
-    let (mut tracks_out, mut poses_out) = io::create_writers(
+    let (mut tracks_out, mut poses_out) = io::create_writers_with(
         cfg.output.format,
         cfg.output.tracks.as_deref(),
         cfg.output.poses.as_deref(),
+        cfg.output.track_columns(),
     )?;
     let mut tracker = cfg.tracker(cameras);
     let mut progress = Progress::new(opts.progress, known_length(&frames));

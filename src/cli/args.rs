@@ -27,6 +27,7 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Track a whole sequence described by a config file and write the outputs.
+    #[command(mut_arg("config", |a| a.required(true)))]
     Run(RunArgs),
     /// Score 3D tracks against ground truth: CLEAR MOT, IDF1, HOTA, MT/PT/ML,
     /// fragmentations, OSPA(2).
@@ -47,16 +48,31 @@ pub enum Command {
     /// Check a calibration: each camera's centre, direction, floor area seen,
     /// where the world origin lands, and warnings about units and axes.
     Cameras(CamerasArgs),
+    /// Print the README's configuration tables, rendered from the code's
+    /// list of keys (`--update README.md` rewrites them in place).
+    #[command(hide = true)]
+    ConfigReference(ConfigReferenceArgs),
+}
+
+/// `track config-reference` (hidden: for maintainers).
+#[derive(Debug, Args)]
+pub struct ConfigReferenceArgs {
+    /// Rewrite the generated tables of this Markdown file in place.
+    #[arg(long, value_name = "FILE")]
+    pub update: Option<PathBuf>,
 }
 
 /// `track run`.
 #[derive(Debug, Args, Default)]
 pub struct RunArgs {
     /// Config file (TOML): cameras, detections, outputs, tracker parameters.
-    /// Relative paths inside it resolve against its folder.
+    /// Relative paths inside it resolve against its folder. Repeat it to run
+    /// several sequences across the cores (exit code non-zero if any failed).
     #[arg(short, long, value_name = "FILE")]
-    pub config: Option<PathBuf>,
-    /// Print a machine-readable summary (one JSON object) to stdout.
+    pub config: Vec<PathBuf>,
+    /// Print a machine-readable summary to stdout: one JSON object per
+    /// sequence, one per line, with `config` and `ok` (a failure has `error`
+    /// and `exit_code` instead of the summary).
     #[arg(long)]
     pub json: bool,
     /// No progress bar and no summary line on stderr.
@@ -65,10 +81,10 @@ pub struct RunArgs {
     /// Override a config value: `--set tracker.tau_c=10` (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
-    /// Override the tracks output file of the config.
+    /// Override the tracks output file of the config (one config only).
     #[arg(long, value_name = "FILE")]
     pub tracks: Option<PathBuf>,
-    /// Override the poses output file of the config.
+    /// Override the poses output file of the config (one config only).
     #[arg(long, value_name = "FILE")]
     pub poses: Option<PathBuf>,
 }
@@ -102,6 +118,9 @@ pub struct EvalArgs {
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
+    /// No warnings on stderr (e.g. about frames that barely overlap).
+    #[arg(short, long)]
+    pub quiet: bool,
 }
 
 /// Joint convention of estimated poses.
@@ -154,6 +173,12 @@ pub struct ConvertArgs {
     /// Output JSON Lines file (written atomically).
     #[arg(short, long, value_name = "FILE")]
     pub out: PathBuf,
+    /// Print `{"frames": N, "out": FILE}` to stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// No summary line on stderr.
+    #[arg(short, long)]
+    pub quiet: bool,
 }
 
 /// Keypoint convention of simulated detections.
@@ -196,14 +221,15 @@ pub struct SimulateArgs {
     /// `X0,X1,Y0,Y1` (only with --cameras).
     #[arg(long, value_name = "AREA", default_value = "6x6")]
     pub area: String,
-    /// Number of people, all present for the whole sequence.
-    #[arg(long, value_name = "N")]
+    /// Number of people, all present for the whole sequence (the demo's 6).
+    #[arg(long, value_name = "N", default_value_t = 6)]
     pub people: usize,
-    /// Number of frames.
-    #[arg(long, value_name = "T")]
+    /// Number of frames (the demo's 300).
+    #[arg(long, value_name = "T", default_value_t = 300)]
     pub frames: usize,
-    /// Random seed: the dataset is a pure function of it and the other flags.
-    #[arg(long, value_name = "S")]
+    /// Random seed: the dataset is a pure function of it and the other flags
+    /// (the demo's 1).
+    #[arg(long, value_name = "S", default_value_t = 1)]
     pub seed: u64,
     /// Output folder (created if needed).
     #[arg(long, value_name = "DIR")]
@@ -230,6 +256,12 @@ pub struct SimulateArgs {
     /// Keypoint convention of the detections.
     #[arg(long, value_enum, default_value = "none")]
     pub keypoints: SimKeypointsArg,
+    /// Print a JSON object with the dataset's files to stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// No summary line on stderr.
+    #[arg(short, long)]
+    pub quiet: bool,
 }
 
 /// `track demo`.
@@ -271,19 +303,26 @@ pub struct StreamArgs {
 /// `track plot`.
 #[derive(Debug, Args)]
 pub struct PlotArgs {
-    /// Tracks to draw: our `tracks.csv` or the MOT world layout.
+    /// Config of the run: its cameras, its `[area]`, and its `[output]`
+    /// tracks and poses as the defaults of --tracks and --poses.
+    #[arg(short, long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Tracks to draw: our `tracks.csv` or the MOT world layout (default:
+    /// the config's `[output] tracks`).
     #[arg(long, value_name = "FILE")]
-    pub tracks: PathBuf,
-    /// Poses `frame,id,joint,x,y,z[,observed]`, for skeleton views.
+    pub tracks: Option<PathBuf>,
+    /// Poses `frame,id,joint,x,y,z[,observed]`, for skeleton views (default:
+    /// the config's `[output] poses`, when that file exists).
     #[arg(long, value_name = "FILE")]
     pub poses: Option<PathBuf>,
     /// Ground-truth poses (e.g. Shelf's `gt_pose3d.csv`), drawn beside the
     /// estimate in each skeleton view.
-    #[arg(long, value_name = "FILE", requires = "poses")]
-    pub gt_poses: Option<PathBuf>,
-    /// Calibration: camera positions and viewing directions.
     #[arg(long, value_name = "FILE")]
-    pub cameras: PathBuf,
+    pub gt_poses: Option<PathBuf>,
+    /// Calibration file (camera positions and viewing directions), instead
+    /// of the config's cameras.
+    #[arg(long, value_name = "FILE", required_unless_present = "config")]
+    pub cameras: Option<PathBuf>,
     /// Ground truth in the MOT world layout, overlaid dashed.
     #[arg(long, value_name = "FILE")]
     pub gt: Option<PathBuf>,
@@ -293,9 +332,17 @@ pub struct PlotArgs {
     /// OSPA(2) window, frames.
     #[arg(long, value_name = "N", default_value_t = 10)]
     pub window: usize,
-    /// Floor area to outline, metres: `X0,X1,Y0,Y1`.
+    /// Floor area to outline, metres: `X0,X1,Y0,Y1` (default: the config's
+    /// `[area]`).
     #[arg(long, value_name = "X0,X1,Y0,Y1")]
     pub area: Option<String>,
+    /// First frame of the bird's-eye view and OSPA(2) chart (a long
+    /// sequence's paths are easier to follow a window at a time).
+    #[arg(long, value_name = "FRAME", allow_negative_numbers = true)]
+    pub from: Option<i64>,
+    /// Last frame (inclusive) of the bird's-eye view and OSPA(2) chart.
+    #[arg(long, value_name = "FRAME", allow_negative_numbers = true)]
+    pub to: Option<i64>,
     /// Frames to draw skeletons for (with --poses): `300,400`; default the
     /// middle frame.
     #[arg(long, value_name = "F,F,...", value_delimiter = ',')]
@@ -303,18 +350,37 @@ pub struct PlotArgs {
     /// Output folder (created if needed).
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
+    /// Also write each picture as a PNG (rendered from the SVG, with the
+    /// system's fonts).
+    #[arg(long)]
+    pub png: bool,
+    /// Print `{"files": [...]}` to stdout instead of one path per line on stderr.
+    #[arg(long)]
+    pub json: bool,
+    /// Do not list the files written on stderr.
+    #[arg(short, long)]
+    pub quiet: bool,
 }
 
 /// `track cameras`.
 #[derive(Debug, Args)]
 pub struct CamerasArgs {
-    /// Config whose `[cameras]` is read.
+    /// A calibration file (any format `[cameras]` reads, detected), instead
+    /// of a config.
+    #[arg(
+        value_name = "CALIBRATION",
+        conflicts_with = "config",
+        required_unless_present = "config"
+    )]
+    pub file: Option<PathBuf>,
+    /// Config whose `[cameras]` is read; its `[area]` (or simulated area)
+    /// bounds the floor area reported.
     #[arg(short, long, value_name = "FILE")]
-    pub config: PathBuf,
+    pub config: Option<PathBuf>,
     /// Override a config value: `--set cameras.scale=0.001` (repeatable).
-    #[arg(long = "set", value_name = "KEY=VALUE")]
+    #[arg(long = "set", value_name = "KEY=VALUE", requires = "config")]
     pub set: Vec<String>,
-    /// Print one JSON array instead of the text report.
+    /// Print one JSON object (`cameras`: one report each) instead of the text.
     #[arg(long)]
     pub json: bool,
 }

@@ -1,54 +1,151 @@
 //! One function per subcommand: turn CLI arguments into library calls and
 //! print the results.
 
-use crate::cli::args::PlotArgs;
 use crate::cli::args::{
     CamerasArgs, ConvertArgs, DemoArgs, DistanceArg, EvalArgs, EvalPoseArgs, JointsArg, RunArgs,
     SimulateArgs, StreamArgs,
 };
+use crate::cli::args::{ConfigReferenceArgs, PlotArgs};
 use std::io::{BufReader, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use track::app::config::{Config, SimulationConfig};
 use track::app::demo::{self, DemoSummary};
 use track::app::pipeline::{self, RunOptions, RunSummary};
-use track::app::{source, stream};
+use track::app::{many, source, stream};
 use track::eval::pose_match::{self, MatchOptions};
 use track::eval::{mot, pose};
 use track::{sim, Camera, Error, Result};
 
-/// `track run`.
-pub fn run(args: &RunArgs) -> Result<()> {
-    let Some(path) = &args.config else {
-        return Err(Error::Config {
-            path: "<command line>".into(),
-            key: "--config".into(),
-            message:
-                "no config file given (try `track --config configs/cmc1.toml`, or `track --help`)"
-                    .into(),
-        });
-    };
-    let mut cfg = Config::load_with(path, &args.set)?;
-    if let Some(t) = &args.tracks {
-        cfg.output.tracks = Some(t.clone());
+/// What a bare `track` says.
+pub const NO_CONFIG: &str = "no config given: try `track demo` or `track --config FILE`";
+
+/// `track run` with one or more `--config`: returns the exit code, having
+/// reported every failure on stderr (and with `--json` as a JSON line).
+pub fn run(args: &RunArgs) -> i32 {
+    match args.config.as_slice() {
+        [] => {
+            eprintln!("error: {NO_CONFIG}");
+            2
+        }
+        [one] => {
+            let opts = RunOptions {
+                progress: !args.quiet,
+                shared_pool: false,
+            };
+            let outcome = many::run_one(one, &args.set, &opts, |cfg| {
+                if let Some(t) = &args.tracks {
+                    cfg.output.tracks = Some(t.clone());
+                }
+                if let Some(p) = &args.poses {
+                    cfg.output.poses = Some(p.clone());
+                }
+            });
+            report_sequence(one, &outcome, args, false);
+            many::exit_code(&[outcome])
+        }
+        several => run_several(args, several),
     }
-    if let Some(p) = &args.poses {
-        cfg.output.poses = Some(p.clone());
+}
+
+/// Several sequences across the cores: a line per sequence as it finishes,
+/// then a total on stderr.
+fn run_several(args: &RunArgs, paths: &[PathBuf]) -> i32 {
+    for (flag, given) in [("--tracks", &args.tracks), ("--poses", &args.poses)] {
+        if given.is_some() {
+            eprintln!(
+                "error: {flag} names one file, but {} configs were given: set [output] in each config instead",
+                paths.len()
+            );
+            return 2;
+        }
     }
-    let opts = RunOptions {
-        progress: !args.quiet,
-    };
-    if cfg.simulation.is_some() {
-        let summary = demo::run(&cfg, &opts)?;
-        return report_demo(path, &summary, args.json, args.quiet);
-    }
-    let summary = pipeline::run(&cfg, &opts)?;
+    let start = std::time::Instant::now();
+    let outcomes = many::run_many(paths, &args.set, |_, path, outcome| {
+        report_sequence(path, outcome, args, true)
+    });
+    let failed = outcomes.iter().filter(|o| o.is_err()).count();
     if !args.quiet {
-        summary_line(path, &summary);
+        let frames: usize = outcomes
+            .iter()
+            .filter_map(|o| o.as_ref().ok())
+            .map(|o| o.run().frames)
+            .sum();
+        eprintln!(
+            "total: {} sequences, {} ok, {failed} failed; {frames} frames in {:.2} s",
+            outcomes.len(),
+            outcomes.len() - failed,
+            start.elapsed().as_secs_f64()
+        );
     }
-    if args.json {
-        print_out(&json(&summary)?)?;
+    many::exit_code(&outcomes)
+}
+
+/// One line of `track run --json`: the sequence's summary or its error.
+#[derive(serde::Serialize)]
+struct SequenceLine<'a> {
+    config: &'a Path,
+    ok: bool,
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    summary: Option<&'a many::Outcome>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    error: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    exit_code: Option<i32>,
+}
+
+/// Reports one sequence: its summary line or error on stderr, its scores
+/// (simulated input) or JSON line on stdout. `named` puts the config's
+/// name before a score table, for runs of several sequences.
+fn report_sequence(path: &Path, outcome: &Result<many::Outcome>, args: &RunArgs, named: bool) {
+    let printed = match outcome {
+        Ok(o) => {
+            if !args.quiet {
+                summary_line(path, o.run());
+            }
+            if args.json {
+                json(&SequenceLine {
+                    config: path,
+                    ok: true,
+                    summary: Some(o),
+                    error: None,
+                    exit_code: None,
+                })
+                .and_then(|text| print_out(&text))
+            } else if let many::Outcome::Demo(d) = o {
+                let table = mot::format_table(&d.scores);
+                match named {
+                    true => print_out(&format!("{}\n{table}", path.display())),
+                    false => print_out(&table),
+                }
+            } else {
+                Ok(())
+            }
+        }
+        Err(e) => {
+            let text = e.to_string();
+            // Most errors name the config or an input file already.
+            if named && !text.starts_with(&*path.to_string_lossy()) {
+                eprintln!("error: {}: {text}", path.display());
+            } else {
+                eprintln!("error: {text}");
+            }
+            if args.json {
+                json(&SequenceLine {
+                    config: path,
+                    ok: false,
+                    summary: None,
+                    error: Some(text),
+                    exit_code: Some(e.exit_code()),
+                })
+                .and_then(|text| print_out(&text))
+            } else {
+                Ok(())
+            }
+        }
+    };
+    if let Err(e) = printed {
+        eprintln!("error: {e}");
     }
-    Ok(())
 }
 
 /// `track demo`: the built-in simulated scene.
@@ -62,6 +159,7 @@ pub fn demo(args: &DemoArgs) -> Result<()> {
     }
     let opts = RunOptions {
         progress: !args.quiet,
+        shared_pool: false,
     };
     let summary = demo::run(&cfg, &opts)?;
     report_demo(
@@ -150,14 +248,31 @@ pub fn simulate(args: &SimulateArgs) -> Result<()> {
     // The dataset folder is written whole, beside its target, and replaces
     // only a folder of ours.
     track::io::files::write_folder(&args.out, |dir| sim::write_dataset(&cameras, &cfg, dir))?;
-    eprintln!(
-        "{}: {} frames of {} people in {} cameras; run it with `track --config {}`",
-        args.out.display(),
-        args.frames,
-        args.people,
-        cameras.len(),
-        args.out.join("config.toml").display()
-    );
+    let config = args.out.join("config.toml");
+    if !args.quiet {
+        eprintln!(
+            "{}: {} frames of {} people in {} cameras; run it with `track --config {}`",
+            args.out.display(),
+            args.frames,
+            args.people,
+            cameras.len(),
+            config.display()
+        );
+    }
+    if args.json {
+        let file = |name: &str| args.out.join(name);
+        print_out(&json(&serde_json::json!({
+            "frames": args.frames,
+            "people": args.people,
+            "cameras": cameras.len(),
+            "seed": args.seed,
+            "config": config,
+            "cameras_file": file("cameras.json"),
+            "detections": file("detections.jsonl"),
+            "gt_world": file("gt_world.txt"),
+            "gt_pose3d": file("gt_pose3d.csv"),
+        }))?)?;
+    }
     Ok(())
 }
 
@@ -241,7 +356,9 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     }
     let est = mot::read_boxes(&args.tracks)?;
     if let Some(warning) = mot::overlap_warning(&gt, &est) {
-        eprintln!("{warning}");
+        if !args.quiet {
+            eprintln!("{warning}");
+        }
     }
     let scores = mot::evaluate(&gt, &est, distance, threshold);
     if args.json {
@@ -327,20 +444,95 @@ struct Protocol<T: serde::Serialize> {
 pub fn convert(args: &ConvertArgs) -> Result<()> {
     let cfg = Config::load(&args.config)?;
     let n = pipeline::convert(&cfg, &args.out)?;
-    eprintln!("{}: {n} frames written", args.out.display());
+    if !args.quiet {
+        eprintln!("{}: {n} frames written", args.out.display());
+    }
+    if args.json {
+        print_out(&json(&serde_json::json!({ "frames": n, "out": args.out }))?)?;
+    }
     Ok(())
 }
 
 /// `track cameras`: the calibration sanity report (warnings do not fail).
 pub fn cameras(args: &CamerasArgs) -> Result<()> {
-    let cfg = Config::load_with(&args.config, &args.set)?;
-    let cameras = source::cameras(&cfg)?;
-    let reports = track::app::camera_report::report(&cameras);
+    use track::app::camera_report::{self, room_polygon};
+    let (cameras, room) = match (&args.file, &args.config) {
+        (Some(file), _) => {
+            calibration_not_config(file)?;
+            (track::io::load_cameras(file)?, None)
+        }
+        (None, Some(path)) => {
+            let cfg = Config::load_with(path, &args.set)?;
+            let room = match (&cfg.area, &cfg.simulation) {
+                (Some(area), _) => Some(room_polygon(area)),
+                (None, Some(sim)) => {
+                    let [x0, x1, y0, y1] = sim.floor_area();
+                    Some(vec![[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
+                }
+                (None, None) => None,
+            };
+            (source::cameras(&cfg)?, room)
+        }
+        (None, None) => {
+            return Err(Error::config(
+                "<command line>",
+                "--config",
+                "give a calibration file or --config FILE",
+            ))
+        }
+    };
+    let reports = camera_report::report_in(&cameras, room.as_deref());
     if args.json {
-        print_out(&json(&reports)?)
+        print_out(&json(&serde_json::json!({ "cameras": reports }))?)
     } else {
-        print_out(&track::app::camera_report::format_report(&reports))
+        print_out(&camera_report::format_report(&reports))
     }
+}
+
+/// `--cameras` given a track config (`--cameras config.toml`) would be read
+/// as an anipose calibration and fail obscurely: say what to do instead.
+fn calibration_not_config(file: &Path) -> Result<()> {
+    if file.extension().is_some_and(|e| e == "toml") {
+        // Unreadable: the calibration reader reports it.
+        let text = std::fs::read_to_string(file).unwrap_or_default();
+        let is_config = text.lines().any(|l| {
+            let l = l.trim();
+            [
+                "[detections]",
+                "[output]",
+                "[tracker]",
+                "[simulation]",
+                "[area]",
+            ]
+            .contains(&l)
+        });
+        if is_config {
+            return Err(Error::config(
+                "<command line>",
+                "--cameras",
+                format!(
+                    "{} is a track config, not a calibration: give it as --config {0}",
+                    file.display()
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// `track config-reference`: the README's tables from the code.
+pub fn config_reference(args: &ConfigReferenceArgs) -> Result<()> {
+    use track::app::config::reference;
+    let Some(file) = &args.update else {
+        return print_out(&reference::all_tables());
+    };
+    let text = std::fs::read_to_string(file).map_err(|e| Error::io(file, e))?;
+    let new = reference::update(&text).map_err(|m| Error::input(file, None, m))?;
+    if new != text {
+        std::fs::write(file, new).map_err(|e| Error::io(file, e))?;
+        eprintln!("{}: tables updated", file.display());
+    }
+    Ok(())
 }
 
 /// Writes to stdout; a closed pipe (`track eval | head -1`) is not an error,
@@ -359,49 +551,122 @@ fn print_out(text: &str) -> Result<()> {
     }
 }
 
+/// The crate version, first key of every JSON object the binary prints.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// `v`'s fields after a `version` field with the crate version.
+#[derive(serde::Serialize)]
+struct Versioned<'a, T: serde::Serialize> {
+    version: &'static str,
+    #[serde(flatten)]
+    inner: &'a T,
+}
+
+/// One JSON object: `v` (a struct or map) with the crate's `version` first.
 fn json<T: serde::Serialize>(v: &T) -> Result<String> {
-    serde_json::to_string(v).map_err(|e| Error::Internal(format!("JSON encoding failed: {e}")))
+    serde_json::to_string(&Versioned {
+        version: VERSION,
+        inner: v,
+    })
+    .map_err(|e| Error::Internal(format!("JSON encoding failed: {e}")))
 }
 
 /// `track plot`: SVG pictures of a run.
 pub fn plot(args: &PlotArgs) -> Result<()> {
+    use track::app::plot::{area_outline, rectangle, PlotInput};
+    let flag = |key: &str, msg: String| Error::config("<command line>", key, msg);
     let area = match &args.area {
         None => None,
         Some(text) => match parse_area(text) {
-            Ok(v) if v.len() == 4 => Some([v[0], v[1], v[2], v[3]]),
+            Ok(v) if v.len() == 4 => Some(rectangle([v[0], v[1], v[2], v[3]])),
             Ok(_) => {
-                return Err(Error::config(
-                    "<command line>",
+                return Err(flag(
                     "--area",
                     format!("`{text}` is not X0,X1,Y0,Y1 (metres)"),
                 ))
             }
-            Err(m) => return Err(Error::config("<command line>", "--area", m)),
+            Err(m) => return Err(flag("--area", m)),
         },
     };
-    let input = track::app::plot::PlotInput {
-        tracks: mot::read_boxes(&args.tracks)?,
+    let cfg = args.config.as_deref().map(Config::load).transpose()?;
+    let cameras = match (&args.cameras, &cfg) {
+        (Some(file), _) => {
+            calibration_not_config(file)?;
+            track::io::load_cameras(file)?
+        }
+        (None, Some(cfg)) => source::cameras(cfg)?,
+        (None, None) => {
+            return Err(flag(
+                "--cameras",
+                "give --config FILE or --cameras FILE".into(),
+            ))
+        }
+    };
+    let output = cfg.as_ref().map(|c| &c.output);
+    let Some(tracks) = args
+        .tracks
+        .clone()
+        .or_else(|| output.and_then(|o| o.tracks.clone()))
+    else {
+        return Err(flag(
+            "--tracks",
+            "give --tracks FILE (or a --config whose [output] names tracks)".into(),
+        ));
+    };
+    let poses = args
+        .poses
+        .clone()
+        .or_else(|| output.and_then(|o| o.poses.clone()).filter(|p| p.is_file()));
+    let mut input = PlotInput {
+        tracks: mot::read_boxes(&tracks)?,
         gt: args.gt.as_deref().map(mot::read_boxes).transpose()?,
-        poses: args.poses.as_deref().map(pose::read_poses).transpose()?,
+        poses: poses.as_deref().map(pose::read_poses).transpose()?,
         gt_poses: args.gt_poses.as_deref().map(pose::read_poses).transpose()?,
-        cameras: track::io::load_cameras(&args.cameras)?,
+        cameras,
         area,
+        from: args.from,
+        to: args.to,
         frames: args.frames.clone(),
         ospa: args.ospa,
         ospa_window: args.window,
+        png: args.png,
     };
-    let mut inputs: Vec<(&str, &Path)> = vec![
-        ("tracks input", &args.tracks),
-        ("calibration", &args.cameras),
-    ];
+    if input.area.is_none() {
+        if let Some(a) = cfg.as_ref().and_then(|c| c.area.as_ref()) {
+            let mut points: Vec<[f64; 2]> = input
+                .tracks
+                .iter()
+                .map(|r| [r.centre[0], r.centre[1]])
+                .collect();
+            points.extend(input.cameras.iter().map(|c| [c.centre.x, c.centre.y]));
+            input.area = Some(area_outline(a, &points));
+        }
+    }
+    // No picture may replace a file it was drawn from.
+    let mut inputs: Vec<(&str, &Path)> = vec![("tracks input", &tracks)];
+    if let Some(c) = &args.cameras {
+        inputs.push(("calibration", c));
+    }
+    if let Some(c) = &args.config {
+        inputs.push(("config", c));
+    }
     if let Some(gt) = &args.gt {
         inputs.push(("ground truth", gt));
     }
-    if let Some(p) = &args.poses {
+    if let Some(p) = &poses {
         inputs.push(("poses input", p));
     }
-    for path in track::app::plot::run_checked(&input, &args.out, &inputs)? {
-        eprintln!("{}", path.display());
+    if let Some(p) = &args.gt_poses {
+        inputs.push(("ground-truth poses", p));
+    }
+    let files = track::app::plot::run_checked(&input, &args.out, &inputs)?;
+    if args.json {
+        return print_out(&json(&serde_json::json!({ "files": files }))?);
+    }
+    if !args.quiet {
+        for path in files {
+            eprintln!("{}", path.display());
+        }
     }
     Ok(())
 }

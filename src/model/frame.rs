@@ -38,7 +38,7 @@ pub struct Frame {
 }
 
 /// The estimate of one track at one frame, as written to the outputs.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct TrackEstimate {
     /// Stable positive identity.
     pub id: u64,
@@ -52,4 +52,9 @@ pub struct TrackEstimate {
     /// `triangulated` true when enough cameras measured it recently to fix
     /// it in 3D (see `TrackerParams::joint_min_cameras`).
     pub keypoints: Vec<Option<([f64; 3], bool)>>,
+    /// Velocity of the centre, metres per second.
+    pub velocity: [f64; 3],
+    /// Standard deviation of the centre along x, y, z (square roots of the
+    /// diagonal of its covariance), metres.
+    pub centre_std: [f64; 3],
 }

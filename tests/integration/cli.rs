@@ -1515,3 +1515,292 @@ fn a_folder_or_a_link_loop_given_as_an_input_is_exit_2() {
         refuses(&["--config", dir.join(bad).to_str().unwrap(), "-q"], &[bad]);
     }
 }
+
+// ---- a newcomer's first hour: -q, --json with a version, defaults ----
+
+/// The one JSON object on stdout, with the crate version in it.
+fn versioned_json(out: &Output) -> serde_json::Value {
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(out));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["version"], env!("CARGO_PKG_VERSION"), "{v}");
+    v
+}
+
+#[test]
+fn bare_track_suggests_the_demo() {
+    let out = track(&[]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = stderr(&out);
+    assert!(
+        err.contains("no config given: try `track demo` or `track --config FILE`"),
+        "{err}"
+    );
+    assert!(!err.contains("key `--config`"), "{err}");
+    // `track run` says in its usage that --config is required.
+    let out = track(&["run", "--help"]);
+    let help = String::from_utf8_lossy(&out.stdout);
+    let usage = help.lines().find(|l| l.starts_with("Usage:")).unwrap();
+    assert!(
+        usage.contains("--config <FILE>") && !usage.contains("[OPTIONS] [--config"),
+        "{usage}"
+    );
+    let out = track(&["run"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("--config"), "{}", stderr(&out));
+}
+
+#[test]
+fn every_json_output_has_the_version_and_quiet_is_quiet() {
+    let dir = temp_dir("versions");
+    let d = dir.join("sim");
+    let d = d.to_str().unwrap();
+    // simulate: the demo's people, frames and seed by default.
+    let out = track(&["simulate", "--ring", "3", "--out", d, "--json", "-q"]);
+    let s = versioned_json(&out);
+    assert!(out.stderr.is_empty(), "{}", stderr(&out));
+    assert_eq!(
+        (s["people"].as_u64(), s["frames"].as_u64()),
+        (Some(6), Some(300))
+    );
+    assert_eq!(s["seed"], 1);
+    let cfg = s["config"].as_str().unwrap().to_string();
+
+    let out = track(&["--config", &cfg, "--json", "-q"]);
+    assert!(out.stderr.is_empty(), "{}", stderr(&out));
+    let run = versioned_json(&out);
+    assert_eq!(run["frames"], 300);
+    let gt = format!("{d}/gt_world.txt");
+    let tracks = format!("{d}/tracks.csv");
+    let out = track(&["eval", "--gt", &gt, "--tracks", &tracks, "--json", "-q"]);
+    versioned_json(&out);
+    let jsonl = dir.join("c.jsonl");
+    let out = track(&[
+        "convert",
+        "--config",
+        &cfg,
+        "--out",
+        jsonl.to_str().unwrap(),
+        "--json",
+        "-q",
+    ]);
+    assert!(out.stderr.is_empty(), "{}", stderr(&out));
+    assert_eq!(versioned_json(&out)["frames"], 300);
+    let out = track(&["cameras", "--config", &cfg, "--json"]);
+    assert_eq!(versioned_json(&out)["cameras"].as_array().unwrap().len(), 3);
+    let out = track(&["demo", "--json", "-q", "--set", "simulation.frames=20"]);
+    versioned_json(&out);
+    let plots = dir.join("plots");
+    let cams = format!("{d}/cameras.json");
+    let out = track(&[
+        "plot",
+        "--tracks",
+        &tracks,
+        "--cameras",
+        &cams,
+        "--out",
+        plots.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(out.stderr.is_empty(), "{}", stderr(&out));
+    assert!(!versioned_json(&out)["files"].as_array().unwrap().is_empty());
+    let out = track(&[
+        "plot",
+        "--tracks",
+        &tracks,
+        "--cameras",
+        &cams,
+        "--out",
+        plots.to_str().unwrap(),
+        "-q",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    assert!(
+        out.stderr.is_empty() && out.stdout.is_empty(),
+        "{}",
+        stderr(&out)
+    );
+}
+
+#[test]
+fn several_configs_run_in_one_process_and_each_failure_is_reported() {
+    let a = dataset("many_a", None);
+    let b = dataset("many_b", Some(Skeleton::body25()));
+    let bad = temp_dir("many_bad");
+    let bad_cfg = config(&bad, "no_such.json", JSONL, "");
+    let (ca, cb) = (a.join("config.toml"), b.join("config.toml"));
+    // Alone first, to compare.
+    let out = track(&["--config", ca.to_str().unwrap(), "-q"]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let alone = std::fs::read_to_string(a.join("tracks.csv")).unwrap();
+    std::fs::remove_file(a.join("tracks.csv")).unwrap();
+
+    let paths = [
+        ca.to_str().unwrap(),
+        bad_cfg.to_str().unwrap(),
+        cb.to_str().unwrap(),
+    ];
+    let out = track(&[
+        "run", "--config", paths[0], "--config", paths[1], "--config", paths[2], "--json",
+    ]);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("total: 3 sequences, 2 ok, 1 failed"), "{err}");
+    assert!(err.contains("no_such.json"), "{err}");
+    let lines: Vec<serde_json::Value> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 3, "{lines:?}");
+    for path in paths {
+        let line = lines.iter().find(|l| l["config"] == path).unwrap();
+        assert_eq!(line["version"], env!("CARGO_PKG_VERSION"));
+        if path == paths[1] {
+            assert_eq!(line["ok"], false);
+            assert_eq!(line["exit_code"], 2);
+            assert!(line["error"].as_str().unwrap().contains("no_such.json"));
+        } else {
+            assert_eq!(line["ok"], true, "{line}");
+            assert_eq!(line["frames"], 60, "{line}");
+        }
+    }
+    // Side by side, a sequence's tracks are those of its run alone.
+    assert_eq!(
+        std::fs::read_to_string(a.join("tracks.csv")).unwrap(),
+        alone
+    );
+    assert!(b.join("poses.csv").exists());
+    // All good: exit 0, one summary line each and the total.
+    let out = track(&["--config", paths[0], "--config", paths[2]]);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert_eq!(err.lines().count(), 3, "{err}");
+    // One output file for several sequences makes no sense.
+    let out = track(&[
+        "--config", paths[0], "--config", paths[2], "--tracks", "x.csv",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("--tracks"), "{}", stderr(&out));
+}
+
+#[test]
+fn cameras_reads_a_calibration_directly_and_clips_the_floor_to_the_room() {
+    let dir = dataset("cameras_room", None);
+    let cams = dir.join("cameras.json");
+    let out = track(&["cameras", cams.to_str().unwrap(), "--json"]);
+    let direct = versioned_json(&out);
+    let reports = direct["cameras"].as_array().unwrap();
+    assert_eq!(reports.len(), 4);
+    assert!(reports.iter().all(|r| r["floor_area_in_room"].is_null()));
+    let text = track(&["cameras", cams.to_str().unwrap()]);
+    assert!(String::from_utf8_lossy(&text.stdout).contains("camera sim1"));
+    // With a 2 x 3 m [area], each camera sees at most 6 m^2 of it.
+    let cfg = std::fs::read_to_string(dir.join("config.toml")).unwrap();
+    let cfg = write(
+        &dir,
+        "room.toml",
+        &format!("{cfg}\n[area]\nx = [2.0, 4.0]\ny = [1.5, 4.5]\n"),
+    );
+    let out = track(&["cameras", "--config", cfg.to_str().unwrap(), "--json"]);
+    let room = versioned_json(&out);
+    for r in room["cameras"].as_array().unwrap() {
+        let (all, inside) = (
+            r["floor_area"].as_f64().unwrap(),
+            r["floor_area_in_room"].as_f64().unwrap(),
+        );
+        assert!(inside > 0.5 && inside <= 6.0 + 1e-9 && inside < all, "{r}");
+    }
+    let out = track(&["cameras", "--config", cfg.to_str().unwrap()]);
+    assert!(
+        String::from_utf8_lossy(&out.stdout).contains("of the room"),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    // Neither, or both: a usage error.
+    assert_eq!(track(&["cameras"]).status.code(), Some(2));
+    let both = track(&[
+        "cameras",
+        cams.to_str().unwrap(),
+        "--config",
+        cfg.to_str().unwrap(),
+    ]);
+    assert_eq!(both.status.code(), Some(2));
+}
+
+#[test]
+fn velocity_and_covariance_columns_in_csv_and_stream_agree() {
+    let dir = dataset("columns", Some(Skeleton::body25()));
+    let cfg = dir.join("config.toml");
+    let text = std::fs::read_to_string(&cfg).unwrap();
+    let text = text.replace(
+        "[output]\n",
+        "[output]\nvelocity = true\ncovariance = true\n",
+    );
+    assert!(text.contains("velocity = true"), "{text}");
+    let cfg = write(&dir, "columns.toml", &text);
+    let out = track(&["--config", cfg.to_str().unwrap(), "-q"]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let csv = std::fs::read_to_string(dir.join("tracks.csv")).unwrap();
+    let header = csv.lines().next().unwrap();
+    assert_eq!(
+        header,
+        "frame,id,x,y,z,half_x,half_y,half_z,vx,vy,vz,std_x,std_y,std_z"
+    );
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    for r in &rows {
+        let f: Vec<f64> = r.split(',').map(|v| v.parse().unwrap()).collect();
+        assert_eq!(f.len(), 14, "{r}");
+        assert!(f[11..].iter().all(|s| *s > 0.0 && *s < 1.0), "std: {r}");
+        assert!(f[8..11].iter().all(|v| v.abs() < 5.0), "velocity: {r}");
+    }
+    // The extra columns do not stop eval from reading the file.
+    let out = track(&[
+        "eval",
+        "--gt",
+        dir.join("gt_world.txt").to_str().unwrap(),
+        "--tracks",
+        dir.join("tracks.csv").to_str().unwrap(),
+        "-q",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+
+    let input = std::fs::File::open(dir.join("detections.jsonl")).unwrap();
+    let out = Command::new(BIN)
+        .args(["stream", "--config", cfg.to_str().unwrap(), "-q"])
+        .stdin(Stdio::from(input))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let f = |v: &serde_json::Value| format!("{:.5}", v.as_f64().unwrap());
+    let mut streamed = Vec::new();
+    for line in String::from_utf8(out.stdout).unwrap().lines() {
+        let l: serde_json::Value = serde_json::from_str(line).unwrap();
+        for t in l["tracks"].as_array().unwrap() {
+            let mut cells = vec![l["frame"].to_string(), t["id"].to_string()];
+            for key in ["centre", "half", "velocity", "centre_std"] {
+                cells.extend(t[key].as_array().unwrap().iter().map(f));
+            }
+            // The stream's numbers carry the CSV's digits, no more.
+            for key in ["centre", "half", "velocity", "centre_std"] {
+                for v in t[key].as_array().unwrap() {
+                    let text = v.to_string();
+                    let decimals = text.split('.').nth(1).map_or(0, str::len);
+                    assert!(decimals <= 5, "{key}: {text}");
+                }
+            }
+            for kp in t["keypoints"].as_array().unwrap() {
+                assert!(kp[3].is_boolean(), "observed is a bool: {kp}");
+            }
+            streamed.push(cells.join(","));
+        }
+    }
+    assert_eq!(streamed, rows);
+    // Optional columns are CSV-only.
+    let mot = write(
+        &dir,
+        "mot.toml",
+        &text.replace("[output]\n", "[output]\nformat = \"mot\"\n"),
+    );
+    let out = track(&["--config", mot.to_str().unwrap(), "-q"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("output.velocity"), "{}", stderr(&out));
+}

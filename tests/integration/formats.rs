@@ -498,6 +498,7 @@ fn mot_and_easymocap_exports() {
             Some(([1.0, 2.0, 0.1], false)),
             None,
         ],
+        ..TrackEstimate::default()
     };
     let kp_dir = dir.join("keypoints3d");
     std::fs::create_dir_all(&kp_dir).unwrap();

@@ -209,3 +209,162 @@ fn plot_rejects_bad_arguments_with_exit_code_2() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn plot_takes_the_config_a_frame_window_and_keeps_labels_on_the_canvas() {
+    let dir = scratch("config");
+    let d = |name: &str| dir.join(name).to_string_lossy().into_owned();
+    track(&[
+        "simulate",
+        "--ring",
+        "4",
+        "--area",
+        "6x6",
+        "--people",
+        "3",
+        "--frames",
+        "60",
+        "--out",
+        &d(""),
+    ]);
+    // An [area] with only x bounded: the outline spans the scene in y.
+    let cfg = std::fs::read_to_string(dir.join("config.toml")).unwrap();
+    std::fs::write(
+        dir.join("config.toml"),
+        format!("{cfg}\n[area]\nx = [1.0, 5.0]\n"),
+    )
+    .unwrap();
+    track(&["--config", &d("config.toml"), "-q"]);
+    let out = dir.join("plots");
+    track(&[
+        "plot",
+        "--config",
+        &d("config.toml"),
+        "--from",
+        "10",
+        "--to",
+        "20",
+        "--out",
+        &out.to_string_lossy(),
+        "-q",
+    ]);
+    let svg = std::fs::read_to_string(out.join("birds_eye.svg")).unwrap();
+    assert_well_formed(&svg, &out.join("birds_eye.svg"));
+    assert!(svg.contains("frames 10-20"), "the caption names the window");
+    // The area is shaded (a filled polygon), the cameras named.
+    assert!(svg.contains("<polygon"), "no area outline");
+    for cam in ["sim1", "sim2", "sim3", "sim4"] {
+        assert!(svg.contains(&format!("\n{cam}\n")), "{cam} not labelled");
+    }
+    // Every text anchored right sits left of its point: no label starts
+    // within 30 px of the right edge.
+    let width: f64 = svg
+        .split("width=\"")
+        .nth(1)
+        .unwrap()
+        .split('"')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    for text in svg.split("<text").skip(1) {
+        let attr = |name: &str| -> Option<f64> {
+            text.split(&format!(" {name}=\""))
+                .nth(1)?
+                .split('"')
+                .next()?
+                .parse()
+                .ok()
+        };
+        if let Some(x) = attr("x") {
+            let anchored_end = text
+                .split('>')
+                .next()
+                .unwrap()
+                .contains("text-anchor=\"end\"");
+            assert!(
+                anchored_end || x < width - 30.0,
+                "label at x = {x} of {width}: {text}"
+            );
+        }
+    }
+    // Only the frames in the window are drawn: fewer points than all 60.
+    let all = dir.join("all");
+    track(&[
+        "plot",
+        "--config",
+        &d("config.toml"),
+        "--out",
+        &all.to_string_lossy(),
+        "-q",
+    ]);
+    let full = std::fs::read_to_string(all.join("birds_eye.svg")).unwrap();
+    assert!(svg.len() < full.len());
+    // A config given as --cameras says to use --config.
+    let out = Command::new(BIN)
+        .args([
+            "plot",
+            "--cameras",
+            &d("config.toml"),
+            "--tracks",
+            &d("tracks.csv"),
+            "--out",
+            &d("x"),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--config"), "{err}");
+}
+
+#[test]
+fn plot_png_is_the_svg_rendered_at_its_size() {
+    let dir = scratch("png");
+    let d = |name: &str| dir.join(name).to_string_lossy().into_owned();
+    track(&[
+        "simulate",
+        "--ring",
+        "3",
+        "--people",
+        "2",
+        "--frames",
+        "20",
+        "--out",
+        &d(""),
+    ]);
+    track(&["--config", &d("config.toml"), "-q"]);
+    let out = dir.join("plots");
+    track(&[
+        "plot",
+        "--config",
+        &d("config.toml"),
+        "--png",
+        "--out",
+        &out.to_string_lossy(),
+        "-q",
+    ]);
+    let svg = std::fs::read_to_string(out.join("birds_eye.svg")).unwrap();
+    let png = std::fs::read(out.join("birds_eye.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    // IHDR: width and height, big-endian, at bytes 16..24.
+    let (w, h) = (
+        u32::from_be_bytes(png[16..20].try_into().unwrap()),
+        u32::from_be_bytes(png[20..24].try_into().unwrap()),
+    );
+    let attr = |name: &str| -> u32 {
+        svg.split(&format!("{name}=\""))
+            .nth(1)
+            .unwrap()
+            .split('"')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    assert_eq!((w, h), (attr("width"), attr("height")));
+    assert!(
+        png.len() > 5_000,
+        "a blank picture compresses to almost nothing"
+    );
+}

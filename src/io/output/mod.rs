@@ -32,7 +32,7 @@ use crate::io::files::{
     AtomicFile, MARKER_TEXT, OUTPUT_MARKER,
 };
 use crate::model::frame::TrackEstimate;
-use csv::{check_frame, PoseCsvWriter, TrackCsvWriter};
+use csv::{check_frame, PoseCsvWriter, TrackColumns, TrackCsvWriter};
 
 /// `[output] format`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -94,10 +94,20 @@ pub fn create_writers(
     tracks: Option<&Path>,
     poses: Option<&Path>,
 ) -> Result<(Option<BoxedWriter>, Option<BoxedWriter>)> {
+    create_writers_with(format, tracks, poses, TrackColumns::default())
+}
+
+/// [`create_writers`] with optional tracks columns (CSV only).
+pub fn create_writers_with(
+    format: OutputFormat,
+    tracks: Option<&Path>,
+    poses: Option<&Path>,
+    columns: TrackColumns,
+) -> Result<(Option<BoxedWriter>, Option<BoxedWriter>)> {
     let t: Option<BoxedWriter> = match tracks {
         None => None,
         Some(p) if format == OutputFormat::Mot => Some(Box::new(MotWorldWriter::create(p)?)),
-        Some(p) => Some(Box::new(TrackCsvWriter::create(p)?)),
+        Some(p) => Some(Box::new(TrackCsvWriter::create_with(p, columns)?)),
     };
     let q: Option<BoxedWriter> = match poses {
         None => None,
