@@ -127,7 +127,7 @@ fn pose_fixture_scores_reproduce() {
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
-/// `tests/data/eval/pose_ap_expected.json`: AP@25-150, recall, precision,
+/// `tests/data/eval/pose_ap_reference.json`: AP@25-150, recall, precision,
 /// FP per frame, MPJPE, PCK and identity scores of the generic protocol, as
 /// computed by the independent scorer `tests/scripts/pose_ap_expected.py`
 /// (numpy, scipy). Cases whose files are under `../shared` are skipped when
@@ -144,7 +144,7 @@ fn generic_pose_scores_reproduce_the_python_scorer() {
         "id_switches",
     ];
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let path = root.join("tests/data/eval/pose_ap_expected.json");
+    let path = root.join("tests/data/eval/pose_ap_reference.json");
     let text = std::fs::read_to_string(&path).unwrap();
     let all: Value = serde_json::from_str(&text).unwrap();
     let cases = all["cases"].as_object().expect("`cases` is an object");
@@ -204,11 +204,11 @@ fn eval_data(rel: &str) -> PathBuf {
 }
 
 /// Checks HOTA, DetA, AssA, LocA (to 0.01 percent) and MT, PT, ML, Frag
-/// (exactly) of every estimate in `group` of `tests/data/eval/hota_expected.json`
+/// (exactly) of every estimate in `group` of `tests/data/eval/hota_reference.json`
 /// (TrackEval 1.3.0 and py-motmetrics 1.4.0, see `tests/scripts/hota_expected.py`)
 /// against `gt`, reading estimate `file` from `folder(file)`.
 fn hota_group_reproduces(group: &str, gt: &std::path::Path, folder: impl Fn(&str) -> PathBuf) {
-    let path = eval_data("hota_expected.json");
+    let path = eval_data("hota_reference.json");
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let all: Value = serde_json::from_str(&text).unwrap();
     let gt = mot::read_boxes(gt).unwrap();

@@ -3,7 +3,7 @@
 fixtures in ../shared/fixtures/mot, computed with TrackEval and py-motmetrics
 independently of the Rust code. Test-only: the Rust test
 `tests/integration/eval_fixtures.rs::hota_fixture_scores_reproduce` reads the JSON this
-script writes (tests/data/eval/hota_expected.json).
+script writes (tests/data/eval/hota_reference.json).
 
     python3 -m venv /tmp/hota-venv
     /tmp/hota-venv/bin/pip install trackeval==1.3.0 motmetrics==1.4.0
@@ -17,7 +17,7 @@ It scores ../shared/fixtures/mot/gt.txt against each est_*.txt there
 ("synthetic": a pair made for non-trivial MT / PT / ML / Frag, with
 trajectories tracked exactly 80 % and 20 % of their frames, gaps in the
 ground truth, a switch and false positives), and writes
-tests/data/eval/hota_expected.json.
+tests/data/eval/hota_reference.json.
 
 Protocols (as `track eval`):
 - giou:   d = 0.5 * (1 - GIoU) of the 3D boxes centre +- half, threshold T = 0.5
@@ -236,7 +236,7 @@ def main():
         "thresholds": THRESHOLDS,
         "fixtures": score_files(fixtures, "gt.txt", files),
         "synthetic": score_files(folder, "synth_gt.txt", ["synth_est.txt"])}
-    out_path = os.path.join(folder, "hota_expected.json")
+    out_path = os.path.join(folder, "hota_reference.json")
     with open(out_path, "w") as fh:
         json.dump(out, fh, indent=1, sort_keys=True)
         fh.write("\n")

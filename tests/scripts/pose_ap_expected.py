@@ -172,7 +172,7 @@ HOW = (
     "crate root as: python tests/scripts/pose_ap_expected.py "
     "small tests/data/eval/pose_gt_small.csv tests/data/eval/pose_est_small.csv "
     "shelf_est_shelf15 ../shared/data/shelf/gt_pose3d.csv "
-    "../shared/fixtures/pose/est_shelf15.csv > tests/data/eval/pose_ap_expected.json. "
+    "../shared/fixtures/pose/est_shelf15.csv > tests/data/eval/pose_ap_reference.json. "
     "Protocol generic (joint index to joint index), match 500 mm, PCK 150 mm; "
     "percentages 0-100, MPJPE in mm. tests/integration/eval_fixtures.rs reproduces every "
     "number to 0.01 and the counts exactly. tests/data/eval/pose_*_small.csv "
