@@ -38,13 +38,7 @@ impl AtomicFile {
         if let Some(dir) = parent {
             std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
         }
-        let n = TEMP_COUNTER.fetch_add(1, Ordering::Relaxed);
-        let temp_name = format!(".{}.tmp-{}-{n}", name.to_string_lossy(), std::process::id());
-        let temp = match parent {
-            Some(dir) => dir.join(temp_name),
-            None => PathBuf::from(temp_name),
-        };
-        register_temporary(&temp);
+        let temp = new_temporary(parent, name);
         let file = match File::create(&temp) {
             Ok(f) => f,
             Err(e) => {
@@ -355,17 +349,7 @@ pub fn write_folder(target: &Path, fill: impl FnOnce(&Path) -> Result<()>) -> Re
     if let Some(dir) = parent {
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     }
-    let temp_name = format!(
-        ".{}.tmp-{}-{}",
-        name.to_string_lossy(),
-        std::process::id(),
-        next_temp_number()
-    );
-    let temp = match parent {
-        Some(p) => p.join(temp_name),
-        None => PathBuf::from(temp_name),
-    };
-    register_temporary(&temp);
+    let temp = new_temporary(parent, name);
     let result = std::fs::create_dir(&temp)
         .map_err(|e| Error::io(&temp, e))
         .and_then(|()| fill(&temp))
@@ -402,9 +386,18 @@ pub(crate) fn replace_folder(temp: &Path, target: &Path) -> Result<()> {
     Ok(())
 }
 
-/// A fresh number for a temporary name (unique within the process).
-pub(crate) fn next_temp_number() -> u64 {
-    TEMP_COUNTER.fetch_add(1, Ordering::Relaxed)
+/// A fresh temporary path `.<name>.tmp-<pid>-<n>` in `parent` (the current
+/// folder when `None`), unique within the process and registered for
+/// removal on a signal ([`register_temporary`]) before anything is created.
+pub(crate) fn new_temporary(parent: Option<&Path>, name: &std::ffi::OsStr) -> PathBuf {
+    let n = TEMP_COUNTER.fetch_add(1, Ordering::Relaxed);
+    let temp_name = format!(".{}.tmp-{}-{n}", name.to_string_lossy(), std::process::id());
+    let temp = match parent {
+        Some(p) => p.join(temp_name),
+        None => PathBuf::from(temp_name),
+    };
+    register_temporary(&temp);
+    temp
 }
 
 /// Reads a whole text file; missing files are I/O errors, bad UTF-8 is input.

@@ -28,8 +28,8 @@ pub mod csv;
 
 use crate::error::{Error, Result};
 use crate::io::files::{
-    check_folder_target, forget_temporary, next_temp_number, register_temporary, replace_folder,
-    AtomicFile, MARKER_TEXT, OUTPUT_MARKER,
+    check_folder_target, forget_temporary, new_temporary, replace_folder, AtomicFile, MARKER_TEXT,
+    OUTPUT_MARKER,
 };
 use crate::model::frame::TrackEstimate;
 use csv::{check_frame, PoseCsvWriter, TrackColumns, TrackCsvWriter};
@@ -183,17 +183,7 @@ impl EasyMocapWriter {
         // Only a folder this tool wrote (or none, or an empty one) is replaced.
         check_folder_target(dir)?;
         let parent = dir.parent().filter(|p| !p.as_os_str().is_empty());
-        let temp_name = format!(
-            ".{}.tmp-{}-{}",
-            name.to_string_lossy(),
-            std::process::id(),
-            next_temp_number()
-        );
-        let temp = match parent {
-            Some(p) => p.join(temp_name),
-            None => PathBuf::from(temp_name),
-        };
-        register_temporary(&temp);
+        let temp = new_temporary(parent, name);
         let made = std::fs::create_dir_all(&temp)
             .and_then(|()| std::fs::write(temp.join(OUTPUT_MARKER), MARKER_TEXT));
         if let Err(e) = made {
