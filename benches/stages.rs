@@ -71,6 +71,7 @@ fn track_at(p: &TrackerParams, x: f64, y: f64) -> Track {
         born: 1,
         misses: 0,
         hits: 1,
+        appearance: Default::default(),
     }
 }
 
@@ -215,6 +216,7 @@ fn stage_associate(c: &mut Criterion) {
                 &cands,
                 &w,
                 &ap,
+                None,
                 &mut scratch,
             )
         })

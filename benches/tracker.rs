@@ -1,6 +1,7 @@
 //! Whole-sequence throughput on the recorded data: CMC1..CMC5 (FairMOT
-//! boxes, 4 cameras) and Shelf (OpenPose BODY_25, 5 cameras) once
-//! `configs/shelf.toml` exists.
+//! boxes, 4 cameras), the same with FairMOT's 128-D re-identification
+//! embeddings (`cmcN_reid`, deep_sort `.npy` files from `../shared/data`)
+//! and Shelf (OpenPose BODY_25, 5 cameras) once `configs/shelf.toml` exists.
 //!
 //! Every frame is read and parsed before timing starts, so the numbers are
 //! the tracker's alone (no file I/O or parsing); each timed iteration runs a
@@ -38,9 +39,26 @@ struct Sequence {
 }
 
 /// Loads a config and every frame of its detections, with the config's
-/// camera-off schedule already applied (as the batch driver would).
-fn load(config: &Path) -> track::Result<Sequence> {
-    let cfg = Config::load(config)?;
+/// camera-off schedule already applied (as the batch driver would). With
+/// `reid`, the detections are the embeddings' `.npy` files of the same
+/// sequence.
+fn load(config: &Path, reid: bool) -> track::Result<Sequence> {
+    let mut cfg = Config::load(config)?;
+    let mut name = config
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    if reid {
+        cfg.detections.format = "deepsort".into();
+        let dir = root().join(format!(
+            "../shared/data/cmc/{}/det_fairmot_reid",
+            name.to_uppercase()
+        ));
+        for (k, p) in cfg.detections.paths.iter_mut().enumerate() {
+            *p = dir.join(format!("Cam_{}.npy", k + 1));
+        }
+        name.push_str("_reid");
+    }
     let cameras = io::load_cameras(&cfg.cameras.file)?;
     let format = detection_format(&cfg)?;
     let stream = io::open_detections(format, &cfg.detections.paths, &cameras, &read_options(&cfg))?;
@@ -53,10 +71,6 @@ fn load(config: &Path) -> track::Result<Sequence> {
             })
         })
         .collect::<track::Result<Vec<Frame>>>()?;
-    let name = config
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
     Ok(Sequence {
         name,
         cfg,
@@ -74,13 +88,16 @@ fn run(seq: &Sequence, pool: &rayon::ThreadPool) -> usize {
     pool.install(|| seq.frames.iter().map(|f| tracker.step(f).len()).sum())
 }
 
-/// The configs to run, in order; Shelf only once its config exists.
-fn configs() -> Vec<PathBuf> {
+/// The configs to run, in order, and whether with embeddings; Shelf only
+/// once its config exists.
+fn configs() -> Vec<(PathBuf, bool)> {
     let dir = root().join("configs");
-    ["cmc1", "cmc2", "cmc3", "cmc4", "cmc5", "shelf"]
-        .iter()
-        .map(|n| dir.join(format!("{n}.toml")))
-        .filter(|p| p.exists())
+    let cmc = ["cmc1", "cmc2", "cmc3", "cmc4", "cmc5"];
+    let plain = cmc.iter().chain(&["shelf"]).map(|n| (*n, false));
+    plain
+        .chain(cmc.iter().map(|n| (*n, true)))
+        .map(|(n, reid)| (dir.join(format!("{n}.toml")), reid))
+        .filter(|(p, _)| p.exists())
         .collect()
 }
 
@@ -92,8 +109,8 @@ fn sequences(c: &mut Criterion) {
     group.sample_size(10);
     group.warm_up_time(Duration::from_secs(1));
     group.measurement_time(Duration::from_secs(3));
-    for path in configs() {
-        let seq = match load(&path) {
+    for (path, reid) in configs() {
+        let seq = match load(&path, reid) {
             Ok(s) => s,
             Err(e) => {
                 println!("note: skipping {}: {e}", path.display());

@@ -253,6 +253,22 @@ pub struct SimulateArgs {
     /// (repeatable; ring cameras are named sim1, sim2, ...).
     #[arg(long, value_name = "NAME:FROM-TO")]
     pub camera_off: Vec<String>,
+    /// Everybody out of sight over a frame range, `FROM-TO` inclusive
+    /// (cameras on, seeing only false boxes; no ground truth), back after:
+    /// what re-identification is for.
+    #[arg(long, value_name = "FROM-TO")]
+    pub absent: Option<String>,
+    /// Give every box an appearance embedding of D dimensions (written as
+    /// `"embedding"` in the JSON Lines): a fixed random identity vector per
+    /// person plus noise; false boxes get noise only.
+    #[arg(long, value_name = "D", default_value_t = 0)]
+    pub embeddings: usize,
+    /// How well the embeddings tell people apart: the length of a person's
+    /// identity vector over the expected length of the noise added to it
+    /// (0: embeddings carry no information; 1: a box's embedding is as much
+    /// noise as person; 3: people are easily told apart). Needs --embeddings.
+    #[arg(long, value_name = "S", requires = "embeddings")]
+    pub separability: Option<f64>,
     /// Keypoint convention of the detections.
     #[arg(long, value_enum, default_value = "none")]
     pub keypoints: SimKeypointsArg,

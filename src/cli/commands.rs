@@ -232,6 +232,21 @@ pub fn simulate(args: &SimulateArgs) -> Result<()> {
         return Err(flag("--fps", format!("must be positive, got {}", args.fps)));
     }
     let mut cfg = source::sim_config(&spec, args.fps);
+    cfg.embeddings = args.embeddings;
+    if let Some(text) = &args.absent {
+        cfg.absent = Some(parse_range(text).map_err(|m| flag("--absent", m))?);
+    }
+    if let Some(s) = args.separability {
+        if args.embeddings == 0 {
+            return Err(flag(
+                "--separability",
+                "needs --embeddings D with D > 0".into(),
+            ));
+        }
+        cfg.separability = s;
+    }
+    cfg.validate()
+        .map_err(|(k, m)| flag(&format!("--{}", k.replace('_', "-")), m))?;
     for text in &args.camera_off {
         cfg.camera_off
             .push(parse_camera_off(text, &cameras).map_err(|m| flag("--camera-off", m))?);
@@ -294,6 +309,20 @@ fn parse_area(text: &str) -> std::result::Result<Vec<f64>, String> {
     }
 }
 
+/// `FROM-TO` -> (from, to), inclusive frame numbers.
+fn parse_range(text: &str) -> std::result::Result<(i64, i64), String> {
+    let bad = || format!("`{text}` is not FROM-TO (frame numbers, e.g. 100-180)");
+    let (from, to) = text.split_once('-').ok_or_else(bad)?;
+    let (from, to): (i64, i64) = (
+        from.trim().parse().map_err(|_| bad())?,
+        to.trim().parse().map_err(|_| bad())?,
+    );
+    if to < from {
+        return Err("the range ends before it starts".into());
+    }
+    Ok((from, to))
+}
+
 /// `NAME:FROM-TO` -> (camera index, from, to).
 fn parse_camera_off(
     text: &str,
@@ -301,14 +330,7 @@ fn parse_camera_off(
 ) -> std::result::Result<(usize, i64, i64), String> {
     let bad = || format!("`{text}` is not NAME:FROM-TO (e.g. Cam_2:100-180)");
     let (name, range) = text.rsplit_once(':').ok_or_else(bad)?;
-    let (from, to) = range.split_once('-').ok_or_else(bad)?;
-    let (from, to): (i64, i64) = (
-        from.trim().parse().map_err(|_| bad())?,
-        to.trim().parse().map_err(|_| bad())?,
-    );
-    if to < from {
-        return Err(format!("`{text}`: the range ends before it starts"));
-    }
+    let (from, to) = parse_range(range).map_err(|m| format!("`{text}`: {m}"))?;
     let index = cameras.iter().position(|c| c.name == name).ok_or_else(|| {
         let names: Vec<&str> = cameras.iter().map(|c| c.name.as_str()).collect();
         format!("no camera named `{name}` (known: {})", names.join(", "))

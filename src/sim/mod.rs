@@ -8,6 +8,7 @@
 //! random streams, so changing the detector noise leaves the people's paths
 //! unchanged.
 
+mod appearance;
 pub mod rng;
 mod scene;
 pub mod sensor;
@@ -53,6 +54,15 @@ pub struct SimConfig {
     /// `(camera index, first frame, last frame)`, inclusive: the camera is
     /// off (its view is `None`) over that range.
     pub camera_off: Vec<(usize, i64, i64)>,
+    /// `(first frame, last frame)`, inclusive: everybody is out of sight
+    /// (cameras on, no person detected, no ground truth), and back after.
+    pub absent: Option<(i64, i64)>,
+    /// Dimension of the appearance embedding of every box (0: none).
+    pub embeddings: usize,
+    /// Separability of the embeddings: length of a person's identity
+    /// vector over the expected length of the noise on it (0: embeddings
+    /// carry no information). Default 2.
+    pub separability: f64,
 }
 
 impl Default for SimConfig {
@@ -70,6 +80,9 @@ impl Default for SimConfig {
             skeleton: None,
             area: [0.0, 6.0, 0.0, 6.0],
             camera_off: Vec::new(),
+            absent: None,
+            embeddings: 0,
+            separability: 2.0,
         }
     }
 }
@@ -80,7 +93,17 @@ impl SimConfig {
         let prob = |v: f64| (0.0..=1.0).contains(&v);
         let non_negative = |v: f64| v.is_finite() && v >= 0.0;
         let a = self.area;
-        let checks: [(bool, &'static str, &str); 8] = [
+        let checks: [(bool, &'static str, &str); 10] = [
+            (
+                self.embeddings <= MAX_EMBEDDING,
+                "embeddings",
+                "must be at most 4096 dimensions",
+            ),
+            (
+                non_negative(self.separability),
+                "separability",
+                "must be >= 0",
+            ),
             (
                 self.fps.is_finite() && self.fps > 0.0,
                 "fps",
@@ -133,6 +156,8 @@ pub const MAX_FALSE_POSITIVES: f64 = 1000.0;
 pub const MAX_PEOPLE: usize = 10_000;
 /// Most simulated frames.
 pub const MAX_FRAMES: usize = 10_000_000;
+/// Largest embedding dimension.
+pub const MAX_EMBEDDING: usize = 4096;
 /// Most ring cameras.
 pub const MAX_RING: usize = 1000;
 
@@ -165,6 +190,8 @@ pub struct Simulation {
     cfg: SimConfig,
     scene: Scene,
     camera_rngs: Vec<Rng>,
+    identities: appearance::Identities,
+    embedding_rngs: Vec<Rng>,
     /// Number of the next frame (1-based).
     next: i64,
 }
@@ -184,6 +211,15 @@ pub fn simulate(cameras: &[Camera], cfg: &SimConfig) -> Simulation {
         scene: Scene::new(cfg, Rng::stream(cfg.seed, 0)),
         camera_rngs: (0..cameras.len())
             .map(|i| Rng::stream(cfg.seed, 1 + i as u64))
+            .collect(),
+        identities: appearance::Identities::new(
+            cfg.seed,
+            cfg.people,
+            cfg.embeddings,
+            cfg.separability,
+        ),
+        embedding_rngs: (0..cameras.len())
+            .map(|i| appearance::Identities::noise_rng(cfg.seed, i))
             .collect(),
         next: 1,
     }
@@ -212,7 +248,15 @@ impl Iterator for Simulation {
             self.scene.step();
         }
         self.next += 1;
-        let truth = self.scene.truths(self.cfg.skeleton.as_ref());
+        let away = self
+            .cfg
+            .absent
+            .is_some_and(|(a, b)| (a..=b).contains(&number));
+        let truth = if away {
+            Vec::new()
+        } else {
+            self.scene.truths(self.cfg.skeleton.as_ref())
+        };
         let views = (0..self.cameras.len())
             .map(|c| {
                 self.camera_on(c, number).then(|| {
@@ -221,6 +265,8 @@ impl Iterator for Simulation {
                         &truth,
                         &self.cfg,
                         &mut self.camera_rngs[c],
+                        &self.identities,
+                        &mut self.embedding_rngs[c],
                     )
                 })
             })
@@ -309,6 +355,8 @@ struct DetectionRecord {
     bbox: [f64; 4],
     score: f64,
     keypoints: Vec<[f64; 3]>,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    embedding: Vec<f32>,
 }
 
 /// Rounds pixels and scores to 1/1000: far below any noise, and it keeps
@@ -323,6 +371,7 @@ impl DetectionRecord {
             bbox: d.bbox.map(milli),
             score: milli(d.score),
             keypoints: d.keypoints.iter().map(|k| k.map(milli)).collect(),
+            embedding: d.embedding.clone(),
         }
     }
 }

@@ -9,6 +9,7 @@
 
 use nalgebra::Vector3;
 
+use super::appearance::Identities;
 use super::rng::Rng;
 use super::{SimConfig, Truth};
 use crate::model::camera::Camera;
@@ -52,6 +53,8 @@ pub(crate) fn observe(
     truths: &[Truth],
     cfg: &SimConfig,
     rng: &mut Rng,
+    identities: &Identities,
+    embedding_rng: &mut Rng,
 ) -> Vec<Detection> {
     let mut seen: Vec<Candidate> = truths.iter().filter_map(|t| candidate(camera, t)).collect();
     // Nearest first, so each person is checked against those in front.
@@ -63,11 +66,18 @@ pub(crate) fn observe(
         if coverage > MAX_COVERAGE || rng.chance(cfg.miss) {
             continue;
         }
-        out.extend(true_detection(camera, c, &nearer, coverage, cfg, rng));
+        out.extend(
+            true_detection(camera, c, &nearer, coverage, cfg, rng).map(|mut d| {
+                d.embedding = identities.embedding(Some(c.truth.id), embedding_rng);
+                d
+            }),
+        );
     }
     let keypoints = cfg.skeleton.as_ref().map_or(0, |s| s.count());
     for _ in 0..rng.poisson(cfg.false_positives) {
-        out.push(false_detection(camera, keypoints, rng));
+        let mut d = false_detection(camera, keypoints, rng);
+        d.embedding = identities.embedding(None, embedding_rng);
+        out.push(d);
     }
     rng.shuffle(&mut out);
     out
@@ -256,7 +266,14 @@ mod tests {
         let near = person(1, 3.0, 3.0);
         let far = person(2, 3.0 + 0.8 * d.x, 3.0 + 0.8 * d.y);
         let mut rng = Rng::new(1);
-        let dets = observe(cam, &[far.clone(), near.clone()], &quiet(), &mut rng);
+        let dets = observe(
+            cam,
+            &[far.clone(), near.clone()],
+            &quiet(),
+            &mut rng,
+            &Identities::default(),
+            &mut Rng::new(0),
+        );
         assert_eq!(dets.len(), 1);
         let b = ellipsoid_box(cam, near.centre, near.half).unwrap();
         assert!((dets[0].bbox[0] - b[0]).abs() < 1e-9);

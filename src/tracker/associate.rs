@@ -10,6 +10,7 @@ use crate::model::camera::Camera;
 use crate::model::frame::Detection;
 use crate::numeric::elementary::{exp, ln};
 use crate::numeric::lap;
+use crate::tracker::appearance::{inverse_norm, overlapping};
 use crate::tracker::measurement::{
     box_measurement, project_box, BoxSigmaPoints, BoxVector, BOX_STATE,
 };
@@ -36,6 +37,9 @@ pub struct Candidate<'a> {
     /// noise of its bottom centre: a far person seen at a grazing angle
     /// lands metres from where a near one would for the same pixel error.
     pub floor_std: f64,
+    /// `1 / |embedding|` of the detection's appearance embedding, 0 without
+    /// one (see [`crate::tracker::appearance`]).
+    pub appearance_scale: f32,
 }
 
 /// Gates and noise of the box association.
@@ -76,6 +80,10 @@ pub struct Match {
     /// Whether the pair was scored under the shape-change mode: the update
     /// must then start from the track's state with that mode's covariance.
     pub shape_jump: bool,
+    /// Whether geometry alone left no choice: the pair was the only feasible
+    /// one of both its track and its detection. Only computed when the
+    /// association had an appearance term (false otherwise).
+    pub unambiguous: bool,
 }
 
 /// Buffers of one camera's association, kept between frames so the hot
@@ -86,6 +94,9 @@ pub struct AssocScratch {
     cost: Vec<f64>,
     jumped: Vec<bool>,
     near: Vec<usize>,
+    /// Feasible pairs per track and per candidate (with appearance only).
+    per_track: Vec<u32>,
+    per_candidate: Vec<u32>,
     innovations: Vec<[Option<BoxInnovation>; 2]>,
     mean_boxes: Vec<Option<(BoxVector, f64)>>,
 }
@@ -212,6 +223,10 @@ fn box_overlaps_image(z: &BoxVector, camera: &Camera) -> bool {
 /// Solved as a rectangular assignment with one "missed" column per track.
 /// `sigmas[i]` are track `i`'s box sigma points ([`BoxSigmaPoints::new`] of
 /// its kinematic state; `None`: the track cannot be predicted).
+/// `appearance(i, j)`, when given, is added to the cost of every feasible
+/// pair: minus the appearance log likelihood ratio of track `i` and
+/// candidate `j` ([`crate::tracker::appearance`]).
+#[allow(clippy::too_many_arguments)]
 pub fn associate(
     tracks: &[Track],
     sigmas: &[Option<BoxSigmaPoints>],
@@ -219,6 +234,7 @@ pub fn associate(
     candidates: &[Candidate],
     weights: &Weights,
     p: &AssocParams,
+    appearance: Option<&dyn Fn(usize, usize) -> f64>,
     scratch: &mut AssocScratch,
 ) -> Association {
     let (n, m) = (tracks.len(), candidates.len());
@@ -228,6 +244,8 @@ pub fn associate(
         cost,
         jumped,
         near,
+        per_track,
+        per_candidate,
         innovations,
         mean_boxes,
     } = scratch;
@@ -302,6 +320,37 @@ pub fn associate(
             }
         }
     }
+    // Geometry's feasible pairs per track and per candidate, counted before
+    // the appearance term (which changes costs, never feasibility).
+    per_track.clear();
+    per_candidate.clear();
+    if appearance.is_some() {
+        per_track.resize(n, 0);
+        per_candidate.resize(m, 0);
+        for i in 0..n {
+            for j in 0..m {
+                if cost[i * cols + j].is_finite() {
+                    per_track[i] += 1;
+                    per_candidate[j] += 1;
+                }
+            }
+        }
+    }
+    let unambiguous =
+        |i: usize, j: usize| per_track.get(i) == Some(&1) && per_candidate.get(j) == Some(&1);
+    if let Some(look) = appearance {
+        // Against a miss (the box is clutter or someone else) the ratio
+        // speaks too: a false box looks like nobody in particular, which
+        // is what the "different" distribution describes.
+        for i in 0..n {
+            for j in 0..m {
+                let c = &mut cost[i * cols + j];
+                if c.is_finite() {
+                    *c += look(i, j);
+                }
+            }
+        }
+    }
     let assignment = solver.solve(cost, n, cols);
     let mut taken = vec![false; m];
     let mut matches = Vec::new();
@@ -314,6 +363,7 @@ pub fn associate(
                     track: i,
                     candidate: j,
                     shape_jump,
+                    unambiguous: unambiguous(i, j),
                 });
             }
         }
@@ -417,8 +467,38 @@ pub fn candidates<'a>(
                 z: box_measurement(det),
                 floor,
                 floor_std: floor_std(camera, det, floor, box_std),
+                appearance_scale: inverse_norm(&det.embedding),
             }),
             _ => outside += 1,
+        }
+    }
+    if out.iter().any(|c| c.appearance_scale > 0.0) {
+        // A box overlapping another shows part of that person too: its
+        // embedding describes a mixture, which the appearance model (learnt
+        // on boxes of one person) cannot score. CMC2, FairMOT embeddings:
+        // scoring them cost 12-17 IDF1 points, skipping them cost none.
+        let boxes: Vec<[f64; 4]> = dets
+            .iter()
+            .filter(|d| d.score >= min_score)
+            .map(|d| d.bbox)
+            .collect();
+        let shared = overlapping(&boxes);
+        let mut used = dets
+            .iter()
+            .enumerate()
+            .filter(|(_, d)| d.score >= min_score);
+        let mut k = 0;
+        for c in &mut out {
+            // Candidates are in detection order, a subset of `boxes`.
+            for (index, _) in used.by_ref() {
+                k += 1;
+                if index == c.index {
+                    break;
+                }
+            }
+            if shared[k - 1] {
+                c.appearance_scale = 0.0;
+            }
         }
     }
     (out, outside)

@@ -237,6 +237,7 @@ mod tests {
             born: 0,
             misses: 0,
             hits: 1,
+            appearance: Default::default(),
         }
     }
 

@@ -270,6 +270,7 @@ mod tests {
             born,
             misses: 0,
             hits: 1,
+            appearance: Default::default(),
         }
     }
 

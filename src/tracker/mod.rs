@@ -9,6 +9,7 @@
 //! lost tracks, duplicate removal). [`state`] names the state layout once;
 //! [`params`] holds every parameter of the method.
 
+pub mod appearance;
 pub mod associate;
 pub mod birth;
 pub mod keypoints;

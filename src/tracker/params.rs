@@ -130,6 +130,17 @@ pub struct TrackerParams {
     /// Growth of the re-identification radius (m/s): how far a lost person
     /// may have walked. Default 0.5, a slow walk.
     pub reid_speed: f64,
+    /// With appearance embeddings: a track lost for up to this long
+    /// (seconds, counted from when it was last seen; deleted tracks
+    /// included) keeps its identity when a birth's boxes look like it and
+    /// it could have walked there (`reid_max_speed`). Default 30: a person
+    /// stepping out of the room and back; longer asks more of embeddings
+    /// that change with light and pose.
+    pub reid_seconds: f64,
+    /// Fastest plausible walk (m/s) between where a lost track was last
+    /// seen and a birth that re-identifies it by appearance. Default 2.0, a
+    /// brisk walk (1.4 m/s is typical).
+    pub reid_max_speed: f64,
     /// Standard person: ellipsoid half-axes at birth (m). Default [0.3, 0.3, 0.85].
     pub birth_half: [f64; 3],
     /// Birth position std in x, y and z (m). Default [0.3, 0.3, 0.1].
@@ -220,6 +231,8 @@ impl Default for TrackerParams {
             birth_exclusion: 0.5,
             reid_radius: 1.5,
             reid_speed: 0.5,
+            reid_seconds: 30.0,
+            reid_max_speed: 2.0,
             birth_half: [0.3, 0.3, 0.85],
             birth_pos_std: [0.3, 0.3, 0.1],
             birth_vel_std: 1.0,
@@ -272,6 +285,8 @@ impl TrackerParams {
             ("birth_exclusion", self.birth_exclusion),
             ("reid_radius", self.reid_radius),
             ("reid_speed", self.reid_speed),
+            ("reid_seconds", self.reid_seconds),
+            ("reid_max_speed", self.reid_max_speed),
             (
                 "duplicate_keypoint_distance",
                 self.duplicate_keypoint_distance,

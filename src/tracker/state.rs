@@ -112,6 +112,9 @@ pub struct Track {
     pub misses: usize,
     /// Frames with at least one detection since birth.
     pub hits: usize,
+    /// What the track looked like to each camera (empty without
+    /// embeddings).
+    pub appearance: crate::tracker::appearance::Appearance,
 }
 
 impl Track {

@@ -5,6 +5,9 @@ use crate::model::area::Area;
 use crate::model::camera::Camera;
 use crate::model::frame::{Frame, TrackEstimate};
 use crate::model::skeleton::Skeleton;
+use crate::tracker::appearance::{
+    cosine_distance, Appearance, AppearanceModel, DIFFERENT_PER_MATCH,
+};
 use crate::tracker::associate::{
     associate, box_innovation, candidates, AssocParams, AssocScratch, Association, Candidate, Match,
 };
@@ -103,6 +106,18 @@ pub struct Stats {
     pub tracks_started: usize,
     /// Lost (tentative) tracks taken up again by a birth near them.
     pub tracks_reidentified: usize,
+    /// Births that took up the identity of a track lost for longer (or
+    /// further away) than geometry alone allows, because their appearance
+    /// matched it (see `reid_seconds`).
+    pub tracks_reidentified_by_appearance: usize,
+    /// Pairs the appearance model learnt its "same person" distance
+    /// distribution from (unambiguous matches of boxes overlapping no other).
+    pub appearance_same_samples: usize,
+    /// Pairs it learnt its "different people" distribution from.
+    pub appearance_different_samples: usize,
+    /// Whether the two distributions differed beyond chance at the last
+    /// frame, so that appearance was in use.
+    pub appearance_informative: bool,
     /// Tracks deleted after too many missed frames.
     pub tracks_deleted_lost: usize,
     /// Tracks deleted as duplicates of an older track.
@@ -146,6 +161,30 @@ pub struct Tracker {
     /// Number of the frame being processed.
     frame: i64,
     stats: Stats,
+    /// The appearance likelihood ratio, learnt from this sequence.
+    appearance: AppearanceModel,
+    /// Deleted tracks that appearance may still re-identify.
+    archive: Vec<Departed>,
+}
+
+/// Who a birth turned out to be.
+#[derive(Debug, Clone, Copy)]
+enum Recognised {
+    /// A lost (tentative) track of the pool, by index.
+    Lost(usize),
+    /// A deleted track of the archive, by index.
+    Departed(usize),
+}
+
+/// A track deleted as lost, kept for re-identification by appearance for
+/// `reid_seconds` after it was last seen.
+#[derive(Debug, Clone)]
+struct Departed {
+    id: u64,
+    born: i64,
+    floor: Vector2<f64>,
+    last_seen: i64,
+    appearance: Appearance,
 }
 
 impl Tracker {
@@ -176,6 +215,8 @@ impl Tracker {
             next_id: 1,
             frame: 0,
             stats: Stats::default(),
+            appearance: AppearanceModel::default(),
+            archive: Vec::new(),
         }
     }
 
@@ -215,6 +256,14 @@ impl Tracker {
         self.mark_missed(&detected, any_camera_on);
         self.birth(frame.number, &views, &births);
         self.retire();
+        // One likelihood ratio serves a whole frame, whatever the order in
+        // which its cameras taught the model.
+        self.appearance.refresh();
+        (
+            self.stats.appearance_same_samples,
+            self.stats.appearance_different_samples,
+        ) = self.appearance.samples();
+        self.stats.appearance_informative = self.appearance.informative();
         self.estimates()
     }
 
@@ -285,6 +334,7 @@ impl Tracker {
     fn retire(&mut self) {
         let before = self.tracks.len();
         let since = self.support_since();
+        self.archive_departing();
         delete_lost(&mut self.tracks, self.max_misses);
         let lost = before - self.tracks.len();
         remove_duplicates(
@@ -306,6 +356,26 @@ impl Tracker {
         }
         self.stats.tracks_deleted_lost += lost;
         self.stats.tracks_deleted_duplicate += before - lost - self.tracks.len();
+    }
+
+    /// Keeps the tracks about to be deleted as lost (with an appearance) for
+    /// re-identification, and forgets those lost for longer than
+    /// `reid_seconds`.
+    fn archive_departing(&mut self) {
+        let oldest = self.frame - (self.params.reid_seconds * self.params.fps).round() as i64;
+        self.archive.retain(|d| d.last_seen >= oldest);
+        for t in &self.tracks {
+            if t.misses > self.max_misses && !t.appearance.is_empty() {
+                let c = t.kin.centre();
+                self.archive.push(Departed {
+                    id: t.id,
+                    born: t.born,
+                    floor: Vector2::new(c.x, c.y),
+                    last_seen: self.frame - t.misses as i64,
+                    appearance: t.appearance.clone(),
+                });
+            }
+        }
     }
 
     /// First frame of the window in which a joint's measurements count as
@@ -365,13 +435,27 @@ impl Tracker {
         cands: &[Candidate],
         scratch: &mut AssocScratch,
     ) -> Association {
+        let (tracks, model) = (&self.tracks, &self.appearance);
+        // Minus the appearance log likelihood ratio; 0 where the track has
+        // no appearance yet.
+        let look = |i: usize, j: usize| {
+            let k = &cands[j];
+            tracks[i]
+                .appearance
+                .reference(c)
+                .and_then(|r| cosine_distance(r, &k.det.embedding, k.appearance_scale))
+                .map_or(0.0, |d| -model.log_ratio(d))
+        };
+        let with_embeddings = cands.iter().any(|k| k.appearance_scale > 0.0);
+
         associate(
-            &self.tracks,
+            tracks,
             sigmas,
             &self.cameras[c],
             cands,
             &self.kin_weights,
             &self.assoc,
+            with_embeddings.then_some(&look as &dyn Fn(usize, usize) -> f64),
             scratch,
         )
     }
@@ -396,6 +480,7 @@ impl Tracker {
         births: &mut Vec<BirthPoint>,
     ) {
         self.stats.associated += assoc.matches.len();
+        self.learn_appearance(c, cands, &assoc.matches);
         for m in assoc.matches {
             detected[m.track] = true;
             pending.push(PendingUpdate {
@@ -416,6 +501,33 @@ impl Tracker {
                     candidate: j,
                 }),
         );
+    }
+
+    /// Teaches the appearance model camera `c`'s unambiguous matches: the
+    /// track's appearance against its own box (same person) and against the
+    /// view's other boxes (other people); then moves those tracks'
+    /// appearance towards their boxes. Ambiguous matches teach nothing.
+    fn learn_appearance(&mut self, c: usize, cands: &[Candidate], matches: &[Match]) {
+        for m in matches.iter().filter(|m| m.unambiguous) {
+            let Some(r) = self.tracks[m.track].appearance.reference(c) else {
+                continue;
+            };
+            let d = |k: &Candidate| cosine_distance(r, &k.det.embedding, k.appearance_scale);
+            if let Some(same) = d(&cands[m.candidate]) {
+                self.appearance.learn_same(same);
+            }
+            let others = cands.iter().enumerate().filter(|&(j, _)| j != m.candidate);
+            for (_, k) in others.take(DIFFERENT_PER_MATCH) {
+                if let Some(different) = d(k) {
+                    self.appearance.learn_different(different);
+                }
+            }
+        }
+        for m in matches.iter().filter(|m| m.unambiguous) {
+            let k = &cands[m.candidate];
+            let t = &mut self.tracks[m.track];
+            t.appearance.update(c, &k.det.embedding, k.appearance_scale);
+        }
     }
 
     /// Updates every track from its pending matches (in camera order), whose
@@ -511,6 +623,12 @@ impl Tracker {
             let centre = Vector2::new(kin.mean[CENTRE], kin.mean[CENTRE + 1]);
             // A person appearing where a track was recently lost is that
             // person again: re-identify instead of starting a new identity.
+            let mut appearance = Appearance::default();
+            for p in &chosen {
+                if let Some(k) = views[p.camera].as_ref().map(|v| &v[p.candidate]) {
+                    appearance.update(p.camera, &k.det.embedding, k.appearance_scale);
+                }
+            }
             if let Some(lost) = self.lost_near(centre) {
                 let t = &mut self.tracks[lost];
                 t.kin = kin;
@@ -520,16 +638,41 @@ impl Tracker {
                 self.stats.tracks_reidentified += 1;
                 continue;
             }
+            let (id, old, born) = match self.recognised(centre, &chosen, views) {
+                Some(Recognised::Lost(i)) => {
+                    // The lost track's record goes; the person goes on under
+                    // its identity from the new state.
+                    let t = self.tracks.swap_remove(i);
+                    (t.id, t.appearance, t.born)
+                }
+                Some(Recognised::Departed(i)) => {
+                    let d = self.archive.swap_remove(i);
+                    (d.id, d.appearance, d.born)
+                }
+                None => {
+                    self.next_id += 1;
+                    self.stats.tracks_started += 1;
+                    (self.next_id - 1, Appearance::default(), frame)
+                }
+            };
+            if !old.is_empty() {
+                self.stats.tracks_reidentified_by_appearance += 1;
+                appearance = old;
+                for p in &chosen {
+                    if let Some(k) = views[p.camera].as_ref().map(|v| &v[p.candidate]) {
+                        appearance.update(p.camera, &k.det.embedding, k.appearance_scale);
+                    }
+                }
+            }
             self.tracks.push(Track {
-                id: self.next_id,
+                id,
                 kin,
                 keypoints,
-                born: frame,
+                born,
                 misses: 0,
                 hits: 1,
+                appearance,
             });
-            self.next_id += 1;
-            self.stats.tracks_started += 1;
         }
     }
 
@@ -639,6 +782,52 @@ impl Tracker {
             .filter(|&(_, ratio)| ratio < 1.0)
             .min_by(|a, b| a.1.total_cmp(&b.1))
             .map(|(i, _)| i)
+    }
+
+    /// The lost or departed track whose appearance the birth boxes `chosen`
+    /// show, if one is more likely than a new person and than all the others
+    /// together (posterior above 1/2, a uniform prior over "new" and every
+    /// candidate). Candidates are the tracks lost for at most `reid_seconds`
+    /// that could have walked to `floor` since: within `reid_radius` plus
+    /// `reid_max_speed` times the time since they were last seen.
+    fn recognised(
+        &self,
+        floor: Vector2<f64>,
+        chosen: &[BirthPoint],
+        views: &[Option<Vec<Candidate>>],
+    ) -> Option<Recognised> {
+        if !self.appearance.informative() {
+            return None;
+        }
+        let reachable = |at: Vector2<f64>, last_seen: i64| {
+            let seconds = (self.frame - last_seen) as f64 / self.params.fps;
+            (at - floor).norm() <= self.params.reid_radius + self.params.reid_max_speed * seconds
+        };
+        let evidence = |a: &Appearance| -> f64 {
+            chosen
+                .iter()
+                .filter_map(|p| {
+                    let k = &views[p.camera].as_ref()?[p.candidate];
+                    let r = a.reference(p.camera)?;
+                    cosine_distance(r, &k.det.embedding, k.appearance_scale)
+                })
+                .map(|d| self.appearance.log_ratio(d))
+                .sum()
+        };
+        let lost = self.tracks.iter().enumerate().filter_map(|(i, t)| {
+            let c = t.kin.centre();
+            let seen = self.frame - t.misses as i64;
+            (!t.is_active() && !t.appearance.is_empty() && reachable(Vector2::new(c.x, c.y), seen))
+                .then(|| (Recognised::Lost(i), evidence(&t.appearance)))
+        });
+        let departed = (self.archive.iter().enumerate())
+            .filter(|(_, d)| reachable(d.floor, d.last_seen))
+            .map(|(i, d)| (Recognised::Departed(i), evidence(&d.appearance)));
+        let scored: Vec<(Recognised, f64)> = lost.chain(departed).collect();
+        let total: f64 = scored.iter().map(|(_, l)| l.exp()).sum();
+        let (best, l) = scored.into_iter().max_by(|a, b| a.1.total_cmp(&b.1))?;
+        // e^l > 1 + (sum of the others' e^l).
+        (2.0 * l.exp() > 1.0 + total).then_some(best)
     }
 
     /// The estimates of this frame: active tracks, and with keypoints only

@@ -162,6 +162,7 @@ mod tests {
             born: 0,
             misses: 0,
             hits: 1,
+            appearance: Default::default(),
         };
         // A centre 0.4 m too low: the bottom is 0.4 m under the floor.
         track.kin.mean[CENTRE + 2] -= 0.4;

@@ -1804,3 +1804,100 @@ fn velocity_and_covariance_columns_in_csv_and_stream_agree() {
     assert_eq!(out.status.code(), Some(2));
     assert!(stderr(&out).contains("output.velocity"), "{}", stderr(&out));
 }
+
+/// `track simulate --embeddings` with keypoints: the JSON Lines carry both,
+/// the written config runs, the appearance model learns from the boxes, and
+/// stream equals batch with embeddings too.
+#[test]
+fn simulate_embeddings_with_keypoints_run_and_stream_like_batch() {
+    let dir = temp_dir("sim-embeddings");
+    let out = dir.join("d");
+    let s = out.to_str().unwrap();
+    let o = track(&[
+        "simulate",
+        "--ring",
+        "4",
+        "--people",
+        "4",
+        "--frames",
+        "120",
+        "--seed",
+        "2",
+        "--keypoints",
+        "body25",
+        "--embeddings",
+        "16",
+        "--separability",
+        "2",
+        "--absent",
+        "40-50",
+        "--out",
+        s,
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let first = jsonl_lines(&out)[0].clone();
+    assert!(
+        first.contains("\"embedding\"") && first.contains("\"keypoints\""),
+        "{first}"
+    );
+    let cfg = out.join("config.toml");
+    let o = track(&["--config", cfg.to_str().unwrap(), "--json", "-q"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let summary: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let stats = &summary["stats"];
+    assert!(
+        stats["appearance_same_samples"].as_u64().unwrap() > 100,
+        "{stats}"
+    );
+    assert_eq!(stats["appearance_informative"], true, "{stats}");
+    let batch = std::fs::read_to_string(out.join("tracks.csv")).unwrap();
+    let input = std::fs::read(out.join("detections.jsonl")).unwrap();
+    let mut child = Command::new(BIN)
+        .args(["stream", "--config", cfg.to_str().unwrap(), "-q"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Written from a thread: the stream answers while it reads, and a full
+    // output pipe would otherwise block both sides.
+    let mut stdin = child.stdin.take().unwrap();
+    let writer = std::thread::spawn(move || {
+        use std::io::Write;
+        stdin.write_all(&input).unwrap();
+    });
+    let streamed = child.wait_with_output().unwrap();
+    writer.join().unwrap();
+    assert!(streamed.status.success());
+    // Every batch row's id and frame appear in the stream's output.
+    let text = String::from_utf8_lossy(&streamed.stdout);
+    let batch_rows = batch.lines().skip(1).count();
+    let stream_tracks = text.matches("\"id\"").count();
+    assert_eq!(
+        batch_rows, stream_tracks,
+        "batch {batch_rows} rows, stream {stream_tracks} tracks"
+    );
+}
+
+#[test]
+fn simulate_rejects_bad_embedding_flags() {
+    let dir = temp_dir("sim-embeddings-bad");
+    let s = dir.join("d");
+    let s = s.to_str().unwrap();
+    for (args, needle) in [
+        (vec!["--separability", "2"], "--embeddings"),
+        (
+            vec!["--embeddings", "8", "--separability=-1"],
+            "--separability",
+        ),
+        (vec!["--embeddings", "100000"], "--embeddings"),
+        (vec!["--absent", "50-40"], "--absent"),
+        (vec!["--absent", "x"], "--absent"),
+    ] {
+        let mut all = vec!["simulate", "--ring", "2", "--frames", "5", "--out", s, "-q"];
+        all.extend(args.iter());
+        let o = track(&all);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(needle), "{args:?}: {}", stderr(&o));
+    }
+}

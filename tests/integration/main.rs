@@ -7,6 +7,7 @@
 //! are missing; everything else runs on a fresh clone, the recorded CMC
 //! inputs in `data/` included.
 
+mod appearance;
 mod architecture;
 mod cli;
 mod docs;

@@ -631,6 +631,20 @@ const TRACKER: &[Key] = &[
         doc: r##"Growth of the re-identification radius (m/s): how far a lost person may have walked."##,
     },
     Key {
+        key: "reid_seconds",
+        default: r##"30.0"##,
+        note: r##"used only with appearance embeddings"##,
+        valid: r##">= 0"##,
+        doc: r##"A track lost for up to this long (seconds since last seen, deleted tracks included) keeps its identity when a birth's boxes match its appearance and it could have walked there (`reid_max_speed`): the likelihood ratios of the birth's boxes against its appearance must make it more probable than a new person and all other candidates together. Counted as `tracks_reidentified_by_appearance`."##,
+    },
+    Key {
+        key: "reid_max_speed",
+        default: r##"2.0"##,
+        note: r##""##,
+        valid: r##">= 0"##,
+        doc: r##"Fastest plausible walk (m/s) between where a lost track was last seen and a birth that re-identifies it by appearance: within `reid_radius` plus this speed times the time lost."##,
+    },
+    Key {
         key: "birth_half",
         default: r##"[0.3, 0.3, 0.85]"##,
         note: r##""##,
