@@ -193,7 +193,14 @@ fn stage_associate(c: &mut Criterion) {
         tracker.step(f);
     }
     let dets = frames[50].views[0].as_ref().expect("camera 0 is on");
-    let (cands, _) = candidates(dets, &cams[0], 0.5, &params().box_std, |_, _| true);
+    let (cands, _) = candidates(
+        dets,
+        &cams[0],
+        0.5,
+        &params().box_std,
+        params().box_std_px,
+        |_, _| true,
+    );
     let w = Weights::new(KIN_DIM, &ut(&p));
     let ap = assoc_params(&p);
     let mut g = c.benchmark_group("stage");

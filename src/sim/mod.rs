@@ -456,7 +456,10 @@ fn config_toml(cfg: &SimConfig) -> String {
          [cameras]\nfile = \"cameras.json\"\n\n\
          [detections]\nformat = \"jsonl\"\npaths = [\"detections.jsonl\"]\nkeypoints = {keypoints}\n\n\
          [output]\ntracks = \"tracks.csv\"\n{poses}\n\
-         [tracker]\nfps = {:?}\n",
-        cfg.seed, cfg.people, cfg.frames, cfg.fps, cfg.fps
+         [tracker]\nfps = {:?}\n\
+         # The simulated detector's pixel noise per box edge: the tracker's box\n\
+         # model is then the sensor's (far, small boxes are not taken as precise).\n\
+         box_std_px = {:?}\n",
+        cfg.seed, cfg.people, cfg.frames, cfg.fps, cfg.fps, cfg.box_noise
     )
 }

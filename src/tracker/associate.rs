@@ -62,6 +62,8 @@ pub struct AssocParams {
     /// Std of `[left, top, ln w, ln h]`, left and top as fractions of the
     /// predicted box height.
     pub box_std: [f64; 4],
+    /// Std of each box edge in pixels, added to the relative noise (0: none).
+    pub box_std_px: f64,
 }
 
 /// A track paired with a detection. The innovation that scored it stays in
@@ -110,15 +112,23 @@ pub struct Association {
 /// Box measurement noise for a predicted box: positional noise grows with
 /// the box's size, as a detector's does. Depending on the prediction, not on
 /// the detection, keeps `S` detection-independent.
+///
+/// A detector also has an error of a few pixels whatever the box's size (the
+/// stride of its feature map, the blur of a small person): `box_std_px` per
+/// edge, added in variance. An edge's `px^2` adds `px^2` to left and top and,
+/// since a width is the difference of two edges, `2 px^2 / w^2` to `ln w`
+/// (`2 px^2 / h^2` to `ln h`). It is what matters for small, far boxes, whose
+/// relative noise would otherwise be taken as a fraction of a pixel.
 pub fn box_noise(z_hat: &BoxVector, p: &AssocParams) -> Matrix4<f64> {
     let h = exp(z_hat[3]);
     let [l, t, w, hh] = p.box_std;
-    Matrix4::from_diagonal(&nalgebra::Vector4::new(
-        (l * h).powi(2),
-        (t * h).powi(2),
-        w * w,
-        hh * hh,
-    ))
+    let mut d = nalgebra::Vector4::new((l * h).powi(2), (t * h).powi(2), w * w, hh * hh);
+    if p.box_std_px > 0.0 {
+        let px2 = p.box_std_px * p.box_std_px;
+        let width = exp(z_hat[2]);
+        d += nalgebra::Vector4::new(px2, px2, 2.0 * px2 / (width * width), 2.0 * px2 / (h * h));
+    }
+    Matrix4::from_diagonal(&d)
 }
 
 /// Innovation of `track` in `camera`, or `None` when the track is not
@@ -374,11 +384,20 @@ fn covered_share(a: &[f64; 4], b: &[f64; 4]) -> f64 {
 /// Worst-direction std of the floor point of `det`'s bottom centre: the box
 /// noise of that pixel (`u = l + w/2`, `v = t + h`) pushed through the
 /// floor homography's Jacobian (by finite differences of one pixel).
-fn floor_std(camera: &Camera, det: &Detection, floor: Vector2<f64>, box_std: &[f64; 4]) -> f64 {
+fn floor_std(
+    camera: &Camera,
+    det: &Detection,
+    floor: Vector2<f64>,
+    box_std: &[f64; 4],
+    box_std_px: f64,
+) -> f64 {
     let h = det.bbox[3];
     let [sl, st, sw, sh] = *box_std;
-    let su = ((sl * h).powi(2) + (0.5 * det.bbox[2] * sw).powi(2)).sqrt();
-    let sv = ((st * h).powi(2) + (h * sh).powi(2)).sqrt();
+    // The bottom centre `(l + r) / 2` has half an edge's pixel variance, the
+    // bottom edge a whole one (see `box_noise`).
+    let px2 = box_std_px * box_std_px;
+    let su = ((sl * h).powi(2) + (0.5 * det.bbox[2] * sw).powi(2) + 0.5 * px2).sqrt();
+    let sv = ((st * h).powi(2) + (h * sh).powi(2) + px2).sqrt();
     let [u, v] = det.foot();
     let (Some(du), Some(dv)) = (
         camera.floor_point(u + 1.0, v),
@@ -401,6 +420,7 @@ pub fn candidates<'a>(
     camera: &Camera,
     min_score: f64,
     box_std: &[f64; 4],
+    box_std_px: f64,
     inside: impl Fn(f64, f64) -> bool,
 ) -> (Vec<Candidate<'a>>, usize) {
     let mut out = Vec::with_capacity(dets.len());
@@ -416,10 +436,41 @@ pub fn candidates<'a>(
                 index,
                 z: box_measurement(det),
                 floor,
-                floor_std: floor_std(camera, det, floor, box_std),
+                floor_std: floor_std(camera, det, floor, box_std, box_std_px),
             }),
             _ => outside += 1,
         }
     }
     (out, outside)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tracker::params::TrackerParams;
+
+    #[test]
+    fn pixel_noise_adds_per_edge_variance_and_is_nothing_at_zero() {
+        let mut p = TrackerParams::default().assoc_params();
+        // A far person: 10 x 30 px.
+        let z = BoxVector::new(100.0, 50.0, 10f64.ln(), 30f64.ln());
+        let relative = box_noise(&z, &p);
+        let [l, t, w, h] = p.box_std;
+        let expected = [(l * 30.0).powi(2), (t * 30.0).powi(2), w * w, h * h];
+        for (k, e) in expected.iter().enumerate() {
+            assert!((relative[(k, k)] - e).abs() < 1e-9 * e, "{k}");
+        }
+        p.box_std_px = 4.0;
+        let with = box_noise(&z, &p);
+        let added = [16.0, 16.0, 2.0 * 16.0 / 100.0, 2.0 * 16.0 / 900.0];
+        for (k, a) in added.iter().enumerate() {
+            assert!((with[(k, k)] - relative[(k, k)] - a).abs() < 1e-9, "{k}");
+        }
+        // Four pixels on a 10 px wide box: ln w noise 0.58, not 0.13.
+        assert!(
+            (with[(2, 2)].sqrt() - 0.58).abs() < 0.01,
+            "{}",
+            with[(2, 2)].sqrt()
+        );
+    }
 }

@@ -46,6 +46,16 @@ pub struct TrackerParams {
     /// FairMOT boxes around the projected CMC ground truth; edges along the
     /// body (top, height) are much steadier than across it (left, width).
     pub box_std: [f64; 4],
+    /// Std (pixels) of each box edge on top of `box_std`, whatever the box's
+    /// size: a detector's error does not shrink below a few pixels for
+    /// small, far people. Default 0 (off): on CMC 1-4 px changed nothing
+    /// with FairMOT boxes and cost CMC2 Faster R-CNN IDF1 (47 -> 34-38).
+    /// `track simulate` writes its own pixel noise here: on 100 simulated
+    /// people x 16 cameras (boxes of 10 x 29 px at the median) the
+    /// relative noise alone took far boxes as precise, collapsed shapes and
+    /// started ghosts (124 estimates per frame; 92 with it), see
+    /// docs/benchmarks.md.
+    pub box_std_px: f64,
     /// Std of a 2D keypoint in pixels. Default 8.
     pub keypoint_std: f64,
     /// Keypoints scoring below this are not used. Default 0.3.
@@ -196,6 +206,7 @@ impl Default for TrackerParams {
             floor_std: 0.0,
             accel_keypoint: 20.0,
             box_std: [0.06, 0.03, 0.13, 0.06],
+            box_std_px: 0.0,
             keypoint_std: 8.0,
             keypoint_min_score: 0.3,
             keypoint_gate: 13.8,
@@ -266,6 +277,7 @@ impl TrackerParams {
             ("shape_noise", self.shape_noise),
             ("accel_keypoint", self.accel_keypoint),
             ("floor_std", self.floor_std),
+            ("box_std_px", self.box_std_px),
             ("velocity_decay", self.velocity_decay),
             ("shape_jump_std", self.shape_jump_std),
             ("shape_jump_rate", self.shape_jump_rate),
@@ -376,6 +388,7 @@ impl TrackerParams {
             shape_jump_std: self.shape_jump_std,
             shape_jump_prob: 1.0 - (-self.shape_jump_rate / self.fps).exp(),
             box_std: self.box_std,
+            box_std_px: self.box_std_px,
         }
     }
 

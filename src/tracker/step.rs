@@ -339,8 +339,14 @@ impl Tracker {
                 out.push(None);
                 continue;
             };
-            let (cands, outside) =
-                candidates(dets, camera, self.min_score, &self.params.box_std, inside);
+            let (cands, outside) = candidates(
+                dets,
+                camera,
+                self.min_score,
+                &self.params.box_std,
+                self.params.box_std_px,
+                inside,
+            );
             self.stats.low_score += dets.len() - cands.len() - outside;
             self.stats.outside_area += outside;
             for c in &cands {

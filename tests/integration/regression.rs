@@ -176,6 +176,55 @@ fn simulated_scenes_keep_their_accuracy() {
     }
 }
 
+/// Issue 12 item 4, ghost tracks: 40 people walking in 30 x 30 m, seen by
+/// 16 ring cameras, written by the simulator and tracked with the config it
+/// writes, as `track simulate ... --out D; track --config D/config.toml`
+/// does. Far people's boxes are a few dozen pixels, so the simulator's 4 px
+/// edge noise is most of their error; without the pixel term of the box
+/// model (`box_std_px` = 0) the tracker took them as precise and measured
+/// 44.2 estimates per frame, MOTA 51.3, IDF1 73.9 (GIoU); with it (the
+/// dataset's `box_std_px = 4.0`) 39.8, 99.23 and 99.62. The limits leave
+/// room for floating-point differences, not for ghosts: at most 2.5 %
+/// more estimates than people on average (issue 12 asks 102 for 100).
+#[test]
+fn sixteen_cameras_on_a_crowd_start_no_ghost_tracks() {
+    let dir = std::env::temp_dir().join(format!("track-regression-ghosts-{}", std::process::id()));
+    std::fs::remove_dir_all(&dir).ok();
+    std::fs::create_dir_all(&dir).unwrap();
+    let cameras = track::sim::ring_cameras(16, 30.0, 30.0);
+    let sim = track::sim::SimConfig {
+        people: 40,
+        frames: 150,
+        seed: 1,
+        area: [0.0, 30.0, 0.0, 30.0],
+        ..track::sim::SimConfig::default()
+    };
+    track::sim::write_dataset(&cameras, &sim, &dir).unwrap();
+    let mut cfg = Config::load(&dir.join("config.toml")).unwrap();
+    assert_eq!(cfg.tracker.box_std_px, sim.box_noise);
+    cfg.output.tracks = Some(dir.join("tracks.csv"));
+    pipeline::run(&cfg, &RunOptions::default()).unwrap();
+    let gt = mot::read_boxes(&dir.join("gt_world.txt")).unwrap();
+    let est = mot::read_boxes(&dir.join("tracks.csv")).unwrap();
+    let s = mot::evaluate(&gt, &est, mot::Distance::Giou, 0.5);
+    let per_frame = est.len() as f64 / sim.frames as f64;
+    eprintln!(
+        "40 people, 16 cameras: {per_frame:.2} estimates per frame\n{}",
+        mot::format_table(&s)
+    );
+    std::fs::remove_dir_all(&dir).ok();
+    assert!(
+        per_frame <= 41.0,
+        "{per_frame:.2} estimates per frame for 40 people"
+    );
+    assert!(
+        s.mota >= 97.0 && s.idf1 >= 98.0,
+        "MOTA {:.2} IDF1 {:.2}",
+        s.mota,
+        s.idf1
+    );
+}
+
 /// Issue 15 "Every output pose is a real person": Shelf has at most four
 /// people, so no frame may carry more than four poses (before the output
 /// rule, 65 of 301 frames carried 5-7), every written pose has at least a

@@ -463,6 +463,13 @@ const TRACKER: &[Key] = &[
         doc: r##"Std of the box measurement `[left, top, ln w, ln h]`; left and top as fractions of the predicted box height. The spread of FairMOT boxes around the projected CMC ground truth."##,
     },
     Key {
+        key: "box_std_px",
+        default: r##"0"##,
+        note: r##"(off)"##,
+        valid: r##">= 0"##,
+        doc: r##"Std (pixels) of each box edge on top of `box_std`, whatever the box's size: a detector's error does not shrink below a few pixels for small, far people. Adds `px^2` to left and top, `2 px^2 / w^2` and `2 px^2 / h^2` to `ln w` and `ln h`. Off: on CMC 1-4 px changed nothing with FairMOT boxes and cost CMC2 Faster R-CNN IDF1 (47 -> 34-38). `track simulate` writes its own `box_noise` here (100 people x 16 cameras, 30 x 30 m: 124 -> 92 estimates per frame, MOTA 25 -> 83)."##,
+    },
+    Key {
         key: "keypoint_std",
         default: r##"8"##,
         note: r##""##,
