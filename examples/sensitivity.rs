@@ -98,6 +98,8 @@ struct Knob {
     /// Why the parameter cannot matter on these cases (keypoints only), or
     /// why it is not a tuning choice (`fps`); excluded from the search.
     note: &'static str,
+    /// The two values tried instead of 0.5x and 2x when the default is 0.
+    alt: [f64; 2],
 }
 
 macro_rules! real {
@@ -111,6 +113,7 @@ macro_rules! real {
             get: |p| p.$f,
             set: |p, v| p.$f = v,
             note: $note,
+            alt: [0.0, 0.0],
         }
     };
 }
@@ -123,6 +126,7 @@ macro_rules! count {
             get: |p| p.$f as f64,
             set: |p, v| p.$f = v.round().max(1.0) as usize,
             note: $note,
+            alt: [0.0, 0.0],
         }
     };
 }
@@ -135,6 +139,7 @@ macro_rules! flag {
             get: |p| if p.$f { 1.0 } else { 0.0 },
             set: |p, v| p.$f = v > 0.5,
             note: "",
+            alt: [0.0, 0.0],
         }
     };
 }
@@ -154,6 +159,7 @@ macro_rules! array {
                 }
             },
             note: "",
+            alt: [0.0, 0.0],
         }
     };
     ($f:ident, $i:expr, $name:expr) => {
@@ -163,6 +169,7 @@ macro_rules! array {
             get: |p| p.$f[$i],
             set: |p, v| p.$f[$i] = v,
             note: "",
+            alt: [0.0, 0.0],
         }
     };
 }
@@ -183,13 +190,22 @@ fn knobs() -> Vec<Knob> {
         real!(velocity_decay, 0.0, INF),
         real!(accel_z, 0.0, INF),
         real!(shape_noise, 0.0, INF),
-        real!(floor_std, 0.0, INF),
+        // Off by default: the values its doc comment measured.
+        Knob {
+            alt: [0.05, 0.2],
+            ..real!(floor_std, 0.0, INF)
+        },
         real!(accel_keypoint, 0.0, INF, KP),
         array!(box_std, "box_std (all 4)"),
         array!(box_std, 0, "box_std[0] left"),
         array!(box_std, 1, "box_std[1] top"),
         array!(box_std, 2, "box_std[2] ln w"),
         array!(box_std, 3, "box_std[3] ln h"),
+        // Off by default: 2 and 8 pixels per edge.
+        Knob {
+            alt: [2.0, 8.0],
+            ..real!(box_std_px, 0.0, INF)
+        },
         real!(keypoint_std, 0.0, INF, KP),
         real!(keypoint_min_score, 0.0, 1.0, KP),
         real!(keypoint_gate, 0.0, INF, KP),
@@ -241,9 +257,8 @@ impl Knob {
     }
 
     /// `factor` times the default, capped into range, rounded for counts;
-    /// a flag's "other" value. A default of 0 has no multiple: it is
-    /// replaced by `zero_alternative` (0.05 and 0.2 for `floor_std`, the
-    /// values its doc comment measured).
+    /// a flag's "other" value. A default of 0 has no multiple: `alt[0]`
+    /// stands for 0.5x and `alt[1]` for 2x.
     fn scaled(&self, base: &TrackerParams, factor: f64) -> f64 {
         let d = self.default_value(base);
         match self.kind {
@@ -252,9 +267,9 @@ impl Knob {
             Kind::Real(lo, hi) => {
                 let v = if d == 0.0 {
                     if factor < 1.0 {
-                        0.05
+                        self.alt[0]
                     } else {
-                        0.2
+                        self.alt[1]
                     }
                 } else {
                     d * factor
@@ -363,7 +378,7 @@ fn main() -> Res<()> {
          One parameter changed at a time, the others at their defaults. Booleans are \
          flipped; counts rounded (at least 1); probabilities capped (`p_detect` at 0.99, \
          `p_detect_min` at 0.95, shares at 1); `floor_std` (default 0, off) at 0.05 and \
-         0.2 instead; an array is scaled as a whole (and `box_std` entry by entry). Cells \
+         0.2 instead, `box_std_px` (default 0, off) at 2 and 8 pixels; an array is scaled as a whole (and `box_std` entry by entry). Cells \
          are MOTA / IDF1; **bold** marks a case whose MOTA or IDF1 moved by more than \
          {MOVE} point from the defaults' row; \"moves\" counts such cases (of 4; the ground \
          protocol column is not counted). Parameters that only act on keypoints cannot \
