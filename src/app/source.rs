@@ -219,6 +219,7 @@ pub fn sim_config(sim: &SimulationConfig, fps: f64) -> SimConfig {
         skeleton: Skeleton::by_name(&sim.keypoints),
         area: sim.floor_area(),
         camera_off: Vec::new(),
+        faults: Vec::new(),
     }
 }
 

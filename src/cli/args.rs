@@ -253,6 +253,14 @@ pub struct SimulateArgs {
     /// (repeatable; ring cameras are named sim1, sim2, ...).
     #[arg(long, value_name = "NAME:FROM-TO")]
     pub camera_off: Vec<String>,
+    /// Make a camera go wrong from frame FROM on (repeatable):
+    /// `NAME:rotate:FROM:DEGREES` (bumped: its true pose turns by DEGREES of
+    /// yaw, the written calibration stays), `NAME:lag:FROM:FRAMES` (shows the
+    /// scene FRAMES frames late), `NAME:freeze:FROM` (repeats its detections
+    /// of frame FROM-1), `NAME:dead:FROM` (detects nobody; only its false
+    /// positives remain).
+    #[arg(long, value_name = "CAM:KIND:FROM[:AMOUNT]")]
+    pub fault: Vec<String>,
     /// Keypoint convention of the detections.
     #[arg(long, value_enum, default_value = "none")]
     pub keypoints: SimKeypointsArg,

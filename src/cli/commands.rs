@@ -236,6 +236,11 @@ pub fn simulate(args: &SimulateArgs) -> Result<()> {
         cfg.camera_off
             .push(parse_camera_off(text, &cameras).map_err(|m| flag("--camera-off", m))?);
     }
+    let names: Vec<&str> = cameras.iter().map(|c| c.name.as_str()).collect();
+    for text in &args.fault {
+        cfg.faults
+            .push(sim::fault::parse_fault(text, &names).map_err(|m| flag("--fault", m))?);
+    }
     let inputs: Vec<(&str, &Path)> = args
         .cameras
         .iter()

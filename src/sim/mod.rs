@@ -8,10 +8,12 @@
 //! random streams, so changing the detector noise leaves the people's paths
 //! unchanged.
 
+pub mod fault;
 pub mod rng;
 mod scene;
 pub mod sensor;
 
+use std::collections::VecDeque;
 use std::f64::consts::TAU;
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -24,6 +26,7 @@ use crate::error::{Error, Result};
 use crate::model::camera::Camera;
 use crate::model::frame::{Detection, Frame};
 use crate::model::skeleton::Skeleton;
+use fault::{Fault, FaultKind};
 use rng::Rng;
 use scene::Scene;
 
@@ -53,6 +56,9 @@ pub struct SimConfig {
     /// `(camera index, first frame, last frame)`, inclusive: the camera is
     /// off (its view is `None`) over that range.
     pub camera_off: Vec<(usize, i64, i64)>,
+    /// Camera faults (bumped, lagging, frozen, dead), each from its frame to
+    /// the end; the written calibration stays the original one.
+    pub faults: Vec<Fault>,
 }
 
 impl Default for SimConfig {
@@ -70,6 +76,7 @@ impl Default for SimConfig {
             skeleton: None,
             area: [0.0, 6.0, 0.0, 6.0],
             camera_off: Vec::new(),
+            faults: Vec::new(),
         }
     }
 }
@@ -121,6 +128,15 @@ impl SimConfig {
             None => Ok(()),
         }
     }
+
+    /// Checks the faults against the number of cameras; the error names the
+    /// fault (`faults[i]`) and what is wrong.
+    pub fn check_faults(&self, cameras: usize) -> std::result::Result<(), (String, String)> {
+        for (i, f) in self.faults.iter().enumerate() {
+            f.check(cameras).map_err(|m| (format!("faults[{i}]"), m))?;
+        }
+        Ok(())
+    }
 }
 
 /// Largest width or depth of a simulated walking area (m).
@@ -167,18 +183,39 @@ pub struct Simulation {
     camera_rngs: Vec<Rng>,
     /// Number of the next frame (1-based).
     next: i64,
+    /// Per fault, the camera's true pose when the fault turns it.
+    turned: Vec<Option<Camera>>,
+    /// The truths of the last frames, newest last, as long as a lag needs.
+    history: VecDeque<Vec<Truth>>,
+    /// Per camera, its detections of the last frame (kept only for cameras
+    /// that will freeze).
+    last_views: Vec<Option<Vec<Detection>>>,
 }
 
 /// The simulated sequence for `cameras` and `cfg`, frame by frame. The same
 /// inputs always give the same frames.
 ///
 /// # Panics
-/// When `cfg` fails [`SimConfig::validate`].
+/// When `cfg` fails [`SimConfig::validate`] or [`SimConfig::check_faults`].
 pub fn simulate(cameras: &[Camera], cfg: &SimConfig) -> Simulation {
     if let Err((key, msg)) = cfg.validate() {
         panic!("invalid simulation config: {key} {msg}");
     }
+    if let Err((key, msg)) = cfg.check_faults(cameras.len()) {
+        panic!("invalid simulation config: {key} {msg}");
+    }
+    let turned = cfg
+        .faults
+        .iter()
+        .map(|f| match f.kind {
+            FaultKind::Rotate { degrees } => Some(fault::rotated(&cameras[f.camera], degrees)),
+            _ => None,
+        })
+        .collect();
     Simulation {
+        turned,
+        history: VecDeque::new(),
+        last_views: vec![None; cameras.len()],
         cameras: cameras.to_vec(),
         cfg: cfg.clone(),
         scene: Scene::new(cfg, Rng::stream(cfg.seed, 0)),
@@ -197,6 +234,56 @@ impl Simulation {
             .iter()
             .any(|&(c, first, last)| c == camera && (first..=last).contains(&frame))
     }
+
+    /// Frames of truth the lags need besides the current one.
+    fn max_lag(&self) -> usize {
+        self.cfg
+            .faults
+            .iter()
+            .map(|f| match f.kind {
+                FaultKind::Lag { frames } => frames,
+                _ => 0,
+            })
+            .max()
+            .unwrap_or(0)
+    }
+
+    /// What camera `c` reports at frame `number`, faults included; `truth`
+    /// is the current truth (the newest entry of `history` is the same).
+    fn view(&mut self, c: usize, number: i64, truth: &[Truth]) -> Vec<Detection> {
+        let mut camera = &self.cameras[c];
+        let mut seen = truth;
+        let (mut frozen, mut dead) = (false, false);
+        for (f, turned) in self.cfg.faults.iter().zip(&self.turned) {
+            if f.camera != c || !f.active(number) {
+                continue;
+            }
+            match f.kind {
+                FaultKind::Rotate { .. } => camera = turned.as_ref().unwrap_or(camera),
+                FaultKind::Lag { frames } => {
+                    // The history holds at most `max_lag + 1` frames, the
+                    // current one last; early frames show frame 1.
+                    let back = frames.min(self.history.len() - 1);
+                    seen = &self.history[self.history.len() - 1 - back];
+                }
+                FaultKind::Freeze => frozen = true,
+                FaultKind::Dead => dead = true,
+            }
+        }
+        // The camera's random stream advances every frame, fault or not,
+        // so a faulty camera draws the same noise as in the scene without
+        // the fault wherever it still sees the same thing.
+        let fresh = sensor::observe(
+            camera,
+            if dead { &[] } else { seen },
+            &self.cfg,
+            &mut self.camera_rngs[c],
+        );
+        if frozen {
+            return self.last_views[c].clone().unwrap_or_default();
+        }
+        fresh
+    }
 }
 
 impl Iterator for Simulation {
@@ -213,16 +300,29 @@ impl Iterator for Simulation {
         }
         self.next += 1;
         let truth = self.scene.truths(self.cfg.skeleton.as_ref());
+        let lag = self.max_lag();
+        if lag > 0 {
+            self.history.push_back(truth.clone());
+            if self.history.len() > lag + 1 {
+                self.history.pop_front();
+            }
+        }
         let views = (0..self.cameras.len())
             .map(|c| {
-                self.camera_on(c, number).then(|| {
-                    sensor::observe(
-                        &self.cameras[c],
-                        &truth,
-                        &self.cfg,
-                        &mut self.camera_rngs[c],
-                    )
-                })
+                if !self.camera_on(c, number) {
+                    return None;
+                }
+                let view = self.view(c, number, &truth);
+                // Only a camera that is about to freeze needs its last view.
+                let freezes = self
+                    .cfg
+                    .faults
+                    .iter()
+                    .any(|f| f.camera == c && f.kind == FaultKind::Freeze && number < f.from);
+                if freezes {
+                    self.last_views[c] = Some(view.clone());
+                }
+                Some(view)
             })
             .collect();
         Some(SimFrame {
@@ -334,6 +434,8 @@ impl DetectionRecord {
 pub fn write_dataset(cameras: &[Camera], cfg: &SimConfig, dir: &Path) -> Result<()> {
     cfg.validate()
         .map_err(|(key, msg)| Error::config(dir, key, msg))?;
+    cfg.check_faults(cameras.len())
+        .map_err(|(key, msg)| Error::config(dir, &key, msg))?;
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     write_cameras(cameras, &dir.join("cameras.json"))?;
     let mut dets = Output::create(&dir.join("detections.jsonl"))?;
@@ -348,7 +450,7 @@ pub fn write_dataset(cameras: &[Camera], cfg: &SimConfig, dir: &Path) -> Result<
     world.finish()?;
     pose.finish()?;
     let path = dir.join("config.toml");
-    std::fs::write(&path, config_toml(cfg)).map_err(|e| Error::io(&path, e))
+    std::fs::write(&path, config_toml(cfg, cameras)).map_err(|e| Error::io(&path, e))
 }
 
 /// A buffered output file that remembers its path for error messages.
@@ -435,7 +537,7 @@ fn write_truth(
 /// as is (`track --config DIR/config.toml`), with the frame rate and the
 /// keypoint convention of the simulation and every other tracker parameter
 /// at its default.
-fn config_toml(cfg: &SimConfig) -> String {
+fn config_toml(cfg: &SimConfig, cameras: &[Camera]) -> String {
     let skeleton = cfg.skeleton.as_ref().map_or("none", |s| s.name.as_str());
     // Named conventions by name; anything else only has a joint count.
     let keypoints = match &cfg.skeleton {
@@ -448,9 +550,16 @@ fn config_toml(cfg: &SimConfig) -> String {
     } else {
         ""
     };
+    // The faults are not in the detections' format: say them here, so a
+    // reader of the dataset knows which camera was made to go wrong.
+    let faults: String = cfg
+        .faults
+        .iter()
+        .map(|f| format!("# Fault: {}\n", f.describe(&cameras[f.camera].name)))
+        .collect();
     // `{:?}` keeps a decimal point, so TOML reads a float even for 25.
     format!(
-        "# Simulated dataset: seed {}, {} people, {} frames at {} fps, keypoints: {skeleton}\n\
+        "# Simulated dataset: seed {}, {} people, {} frames at {} fps, keypoints: {skeleton}\n{faults}\
          # Run:   track --config config.toml\n\
          # Score: track eval --gt gt_world.txt --tracks tracks.csv\n\n\
          [cameras]\nfile = \"cameras.json\"\n\n\
