@@ -73,6 +73,7 @@ pub fn run_many(
     let opts = RunOptions {
         progress: false,
         shared_pool: true,
+        health_warnings: true,
     };
     paths
         .par_iter()

@@ -7,8 +7,10 @@ use crate::app::source;
 use crate::error::{Error, Result};
 use crate::io;
 use crate::io::files::OutputKind;
+use crate::io::output::health::HealthCsvWriter;
 use crate::model::camera::Camera;
 use crate::model::frame::{Frame, TrackEstimate};
+use crate::tracker::health::CameraHealth;
 use crate::tracker::Stats;
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -37,6 +39,10 @@ pub struct RunSummary {
     pub tracks_file: Option<PathBuf>,
     /// Poses output file, if written.
     pub poses_file: Option<PathBuf>,
+    /// Per-camera health as of the last frame, with every change of state.
+    pub cameras: Vec<CameraHealth>,
+    /// Camera health CSV, if written.
+    pub health_file: Option<PathBuf>,
 }
 
 /// Options of a batch run that are not part of the config.
@@ -48,6 +54,8 @@ pub struct RunOptions {
     /// pool, if any) instead of a pool of its own: for many sequences run
     /// side by side ([`crate::app::many`]).
     pub shared_pool: bool,
+    /// Print one warning line on stderr whenever a camera's health changes.
+    pub health_warnings: bool,
 }
 
 /// Runs the whole sequence of `cfg`: its detection files, or with
@@ -99,6 +107,16 @@ fn track_frames_here(
         cfg.output.track_columns(),
     )?;
     let mut tracker = cfg.tracker(cameras);
+    let mut health = Health {
+        csv: cfg
+            .output
+            .health
+            .as_deref()
+            .map(HealthCsvWriter::create)
+            .transpose()?,
+        warnings: opts.health_warnings,
+        input,
+    };
     let mut progress = Progress::new(opts.progress, known_length(&frames));
     let mut ids = BTreeSet::new();
     let (mut rows, mut busy) = (0usize, Duration::ZERO);
@@ -157,7 +175,7 @@ fn track_frames_here(
                 &mut poses_out,
                 expected,
                 &schedule,
-                input,
+                &mut health,
                 &mut each,
             )?;
             rows += r.0;
@@ -173,7 +191,7 @@ fn track_frames_here(
             &mut poses_out,
             expected,
             &schedule,
-            input,
+            &mut health,
             &mut each,
         )?;
         rows += r.0;
@@ -196,6 +214,9 @@ fn track_frames_here(
     if let Some(w) = poses_out {
         w.finish()?;
     }
+    if let Some(w) = health.csv {
+        w.finish()?;
+    }
     let secs = busy.as_secs_f64();
     Ok(RunSummary {
         frames: stats.frames,
@@ -212,6 +233,8 @@ fn track_frames_here(
         stats,
         tracks_file: cfg.output.tracks.clone(),
         poses_file: cfg.output.poses.clone(),
+        cameras: tracker.health(),
+        health_file: cfg.output.health.clone(),
     })
 }
 
@@ -221,6 +244,43 @@ pub const MAX_GAP_STEPS: usize = 10_000_000;
 
 /// The rows and ids one step wrote.
 type Written = (usize, Vec<u64>);
+
+/// Where the cameras' health goes, frame by frame.
+struct Health<'a> {
+    /// `[output] health`.
+    csv: Option<HealthCsvWriter>,
+    /// One stderr line per change of state.
+    warnings: bool,
+    /// The input, to name it in the warnings.
+    input: &'a Path,
+}
+
+impl Health<'_> {
+    /// The health of the frame just stepped.
+    fn frame(&mut self, frame: i64, tracker: &crate::tracker::Tracker) -> Result<()> {
+        if self.warnings {
+            for &c in tracker.health_changed() {
+                let name = &tracker.cameras()[c].name;
+                let h = &tracker.health()[c];
+                eprintln!(
+                    "warning: {}: camera {name} is {} from frame {frame} (NIS {:.1}, others {:.1}; residual {:+.1},{:+.1} px; matched {:.0}%; lag {:+.3} s)",
+                    self.input.display(),
+                    h.status.name(),
+                    h.nis_mean,
+                    h.nis_others,
+                    h.residual_px[0],
+                    h.residual_px[1],
+                    100.0 * h.matched_fraction,
+                    h.lag_s,
+                );
+            }
+        }
+        if let Some(w) = self.csv.as_mut() {
+            w.write_frame(frame, &tracker.health())?;
+        }
+        Ok(())
+    }
+}
 
 /// Prepares one frame, steps the tracker and writes its estimates; returns
 /// what was written and the time the step took.
@@ -232,13 +292,20 @@ fn step_one(
     poses_out: &mut Option<io::output::BoxedWriter>,
     expected: Option<usize>,
     schedule: &[(usize, i64, i64)],
-    input: &Path,
+    health: &mut Health,
     each: &mut impl FnMut(i64, &[TrackEstimate]),
 ) -> Result<(Written, Duration)> {
-    source::prepare(&mut frame, tracker.cameras(), expected, schedule, input)?;
+    source::prepare(
+        &mut frame,
+        tracker.cameras(),
+        expected,
+        schedule,
+        health.input,
+    )?;
     let t0 = Instant::now();
     let estimates = tracker.step(&frame);
     let busy = t0.elapsed();
+    health.frame(frame.number, tracker)?;
     if let Some(w) = tracks_out.as_mut() {
         w.write_frame(frame.number, &estimates)?;
     }

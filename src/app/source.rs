@@ -76,6 +76,9 @@ pub fn check_outputs(cfg: &Config, extra: &[(&str, &Path, OutputKind)]) -> Resul
         };
         outs.push(("poses", p, kind));
     }
+    if let Some(h) = &cfg.output.health {
+        outs.push(("health", h, OutputKind::File));
+    }
     outs.extend_from_slice(extra);
     io::files::check_outputs(&inputs(cfg), &outs)
 }

@@ -31,6 +31,7 @@ pub fn run(args: &RunArgs) -> i32 {
             let opts = RunOptions {
                 progress: !args.quiet,
                 shared_pool: false,
+                health_warnings: true,
             };
             let outcome = many::run_one(one, &args.set, &opts, |cfg| {
                 if let Some(t) = &args.tracks {
@@ -160,6 +161,7 @@ pub fn demo(args: &DemoArgs) -> Result<()> {
     let opts = RunOptions {
         progress: !args.quiet,
         shared_pool: false,
+        health_warnings: true,
     };
     let summary = demo::run(&cfg, &opts)?;
     report_demo(

@@ -96,6 +96,15 @@ impl AssocScratch {
     pub fn innovation(&self, m: &Match) -> Option<&BoxInnovation> {
         self.innovations.get(m.track)?[m.shape_jump as usize].as_ref()
     }
+
+    /// Whether track `track`'s predicted box (the box of its mean) in the
+    /// last association through this scratch overlaps `camera`'s image.
+    pub fn mean_box_in_image(&self, track: usize, camera: &Camera) -> bool {
+        self.mean_boxes
+            .get(track)
+            .and_then(Option::as_ref)
+            .is_some_and(|(z, _)| box_overlaps_image(z, camera))
+    }
 }
 
 /// Result of one camera's association.

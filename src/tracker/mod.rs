@@ -6,11 +6,13 @@
 //! camera: ground gate, [`measurement`] through the [`ukf`], cost matrix,
 //! assignment), [`update`] (box, then keypoints), [`birth`] (mean-shift on the
 //! floor, re-identification of lost tracks), and [`lifecycle`] (deletion of
-//! lost tracks, duplicate removal). [`state`] names the state layout once;
+//! lost tracks, duplicate removal); [`health`] scores every camera from the
+//! residuals of its matches and sets aside a camera that went wrong. [`state`] names the state layout once;
 //! [`params`] holds every parameter of the method.
 
 pub mod associate;
 pub mod birth;
+pub mod health;
 pub mod keypoints;
 pub mod lifecycle;
 pub mod measurement;

@@ -3,6 +3,7 @@
 
 use crate::tracker::associate::AssocParams;
 use crate::tracker::birth::BirthPrior;
+use crate::tracker::health::HealthParams;
 use crate::tracker::keypoints::KeypointInit;
 use crate::tracker::motion::MotionNoise;
 use crate::tracker::ukf::UtParams;
@@ -183,6 +184,20 @@ pub struct TrackerParams {
     pub ut_beta: f64,
     /// Unscented transform kappa. Default 2.
     pub ut_kappa: f64,
+    /// Camera health: samples (matches; visible tracks for the matched
+    /// fraction) of the exponential window of every health statistic.
+    /// Default 100: about 4 s of CMC (4 fps, 4-10 people) and under a second
+    /// of a 25 fps scene with 6 people, so a bumped camera shows within a
+    /// second or two.
+    pub health_window: f64,
+    /// A camera differs from the other cameras when its statistic is this
+    /// many standard errors beyond their median (it leaves the state below
+    /// half of it). Default 5: one chance in 3.5 million per test of a
+    /// normal deviate, and the statistics are far from normal on real data.
+    pub health_sigmas: f64,
+    /// Ignore the boxes of a camera that is not `ok` (it goes on being
+    /// scored, and comes back when it recovers). Default true.
+    pub health_protect: bool,
 }
 
 impl Default for TrackerParams {
@@ -234,6 +249,9 @@ impl Default for TrackerParams {
             ut_alpha: 1.0,
             ut_beta: 2.0,
             ut_kappa: 2.0,
+            health_window: 100.0,
+            health_sigmas: 5.0,
+            health_protect: true,
         }
     }
 }
@@ -254,6 +272,7 @@ impl TrackerParams {
             ("birth_vel_std", self.birth_vel_std),
             ("birth_shape_std", self.birth_shape_std),
             ("ut_alpha", self.ut_alpha),
+            ("health_sigmas", self.health_sigmas),
         ];
         for (k, v) in positive {
             if !(v.is_finite() && v > 0.0) {
@@ -320,6 +339,12 @@ impl TrackerParams {
                 format!("must not exceed p_detect ({})", self.p_detect),
             ));
         }
+        if !(self.health_window.is_finite() && self.health_window >= 1.0) {
+            return Err((
+                "health_window".into(),
+                format!("must be at least 1 sample, got {}", self.health_window),
+            ));
+        }
         if self.joint_min_cameras == 0 {
             return Err(("joint_min_cameras".into(), "must be at least 1".into()));
         }
@@ -351,6 +376,16 @@ impl TrackerParams {
             shape: self.shape_noise,
             accel_keypoint: self.accel_keypoint,
             velocity_decay: self.velocity_decay,
+        }
+    }
+
+    /// Parameters of the camera health checks.
+    pub fn health_params(&self) -> HealthParams {
+        HealthParams {
+            window: self.health_window,
+            sigmas: self.health_sigmas,
+            protect: self.health_protect,
+            fps: self.fps,
         }
     }
 

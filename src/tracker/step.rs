@@ -9,6 +9,7 @@ use crate::tracker::associate::{
     associate, box_innovation, candidates, AssocParams, AssocScratch, Association, Candidate, Match,
 };
 use crate::tracker::birth::{distinct_cameras, mean_shift, one_per_camera, BirthPoint, BirthPrior};
+use crate::tracker::health::{CameraHealth, Health};
 use crate::tracker::keypoints::{
     apply_body_prior, enough_joints, initial_keypoints, output_joints, KeypointInit,
 };
@@ -146,6 +147,8 @@ pub struct Tracker {
     /// Number of the frame being processed.
     frame: i64,
     stats: Stats,
+    /// Per-camera health, from the residuals of the associations.
+    health: Health,
 }
 
 impl Tracker {
@@ -157,6 +160,7 @@ impl Tracker {
         area: Option<Area>,
     ) -> Tracker {
         let ut = params.ut_params();
+        let cameras_len = cameras.len();
         Tracker {
             params: params.clone(),
             min_score,
@@ -176,6 +180,7 @@ impl Tracker {
             next_id: 1,
             frame: 0,
             stats: Stats::default(),
+            health: Health::new(cameras_len, params.health_params()),
         }
     }
 
@@ -195,6 +200,16 @@ impl Tracker {
         &self.stats
     }
 
+    /// The per-camera health as of the last frame.
+    pub fn health(&self) -> Vec<CameraHealth> {
+        self.health.report(&self.cameras)
+    }
+
+    /// Cameras whose health changed in the last frame.
+    pub fn health_changed(&self) -> &[usize] {
+        self.health.changed()
+    }
+
     /// The current track pool (active and tentative).
     pub fn tracks(&self) -> &[Track] {
         &self.tracks
@@ -206,8 +221,10 @@ impl Tracker {
         self.stats.frames += 1;
         self.frame = frame.number;
         self.predict();
+        self.health.begin_frame(frame);
         let views = self.candidates(frame);
         let (detected, births) = self.associate_and_update(&views);
+        self.health.end_frame();
         let any_camera_on = views.iter().any(Option::is_some);
         if !any_camera_on {
             self.stats.frames_all_cameras_off += 1;
@@ -236,6 +253,7 @@ impl Tracker {
                 if let Some(cands) = view {
                     let sigmas = self.box_sigma_points();
                     let assoc = self.associate(&sigmas, c, cands, &mut scratch[c]);
+                    self.observe_health(c, cands, &assoc, &scratch[c]);
                     self.collect(c, cands, assoc, &mut pending, &mut detected, &mut births);
                     // Each camera was scored against the state the cameras
                     // before it left: its innovations are current.
@@ -273,6 +291,7 @@ impl Tracker {
         };
         for (c, (view, assoc)) in views.iter().zip(assocs).enumerate() {
             if let (Some(cands), Some(assoc)) = (view, assoc) {
+                self.observe_health(c, cands, &assoc, &scratch[c]);
                 self.collect(c, cands, assoc, &mut pending, &mut detected, &mut births);
             }
         }
@@ -384,8 +403,22 @@ impl Tracker {
             .collect()
     }
 
+    /// Scores camera `c`'s association for its health, before any update.
+    fn observe_health(
+        &mut self,
+        c: usize,
+        cands: &[Candidate],
+        assoc: &Association,
+        scratch: &AssocScratch,
+    ) {
+        let camera = &self.cameras[c];
+        self.health
+            .observe(c, camera, &self.tracks, cands, assoc, scratch);
+    }
+
     /// Files camera `c`'s matches under their tracks and its unmatched
-    /// candidates as birth points.
+    /// candidates as birth points; a camera set aside by its health
+    /// (not `ok`, with `health_protect`) files nothing.
     fn collect<'a>(
         &mut self,
         c: usize,
@@ -395,6 +428,9 @@ impl Tracker {
         detected: &mut [bool],
         births: &mut Vec<BirthPoint>,
     ) {
+        if !self.health.usable(c) {
+            return;
+        }
         self.stats.associated += assoc.matches.len();
         for m in assoc.matches {
             detected[m.track] = true;

@@ -134,6 +134,9 @@ impl Config {
         if let Some(p) = self.output.poses.as_mut() {
             resolve(p);
         }
+        if let Some(p) = self.output.health.as_mut() {
+            resolve(p);
+        }
     }
 
     /// Checks every value once, naming the key that is wrong.

@@ -355,6 +355,13 @@ const OUTPUT: &[Key] = &[
         valid: r##""##,
         doc: r##"Add the centre's standard deviations `std_x,std_y,std_z` (m: the square roots of the diagonal of its covariance) to the tracks CSV and to `track stream`'s tracks (`centre_std`). `format = "csv"` only. Schema: `docs/formats.md`."##,
     },
+    Key {
+        key: "health",
+        default: r##""##,
+        note: r##"none"##,
+        valid: r##""##,
+        doc: r##"Camera health per frame and camera, CSV `frame,camera,status,nis_mean,nis_others,nis_sigmas,residual_x_px,residual_y_px,shift_x_px,shift_y_px,shift_scatter,shift_sigmas,matched_fraction,lag_s,lag_sigmas` (docs/health.md); drawn by `track plot` as `health.svg`."##,
+    },
 ];
 
 const AREA: &[Key] = &[
@@ -727,6 +734,27 @@ const TRACKER: &[Key] = &[
         note: r##""##,
         valid: r##">= 0"##,
         doc: r##"Unscented transform kappa."##,
+    },
+    Key {
+        key: "health_window",
+        default: r##"100"##,
+        note: r##""##,
+        valid: r##">= 1"##,
+        doc: r##"Camera health: samples (matches; visible tracks for the matched fraction) in the exponential window of each health statistic (docs/health.md)."##,
+    },
+    Key {
+        key: "health_sigmas",
+        default: r##"5"##,
+        note: r##""##,
+        valid: r##"> 0"##,
+        doc: r##"A camera is `drifted` or `lagging` when its statistic is this many standard errors beyond the other cameras' median (and by a clear factor); it is `ok` again below half of it."##,
+    },
+    Key {
+        key: "health_protect",
+        default: r##"true"##,
+        note: r##""##,
+        valid: r##""##,
+        doc: r##"| Ignore the boxes of a camera that is not `ok` (it is still scored, and returns when it recovers); `false` only reports."##,
     },
 ];
 

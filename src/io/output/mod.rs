@@ -25,6 +25,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 pub mod csv;
+pub mod health;
 
 use crate::error::{Error, Result};
 use crate::io::files::{
