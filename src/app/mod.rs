@@ -6,6 +6,7 @@
 pub mod camera_report;
 pub mod config;
 pub mod demo;
+pub mod health_csv;
 pub mod many;
 pub mod pipeline;
 pub mod plot;

@@ -2,12 +2,12 @@
 //! atomically, summary out. Timing covers the per-frame tracker step only.
 
 use crate::app::config::Config;
+use crate::app::health_csv::HealthCsvWriter;
 use crate::app::progress::{known_length, Progress};
 use crate::app::source;
 use crate::error::{Error, Result};
 use crate::io;
 use crate::io::files::OutputKind;
-use crate::io::output::health::HealthCsvWriter;
 use crate::model::camera::Camera;
 use crate::model::frame::{Frame, TrackEstimate};
 use crate::tracker::health::CameraHealth;

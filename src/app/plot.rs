@@ -18,6 +18,7 @@ use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
 
+use crate::app::health_csv::HealthRow;
 use crate::error::{Error, Result};
 use crate::eval::mot::{self, BoxRow};
 use crate::eval::pose::PoseRow;
@@ -66,6 +67,9 @@ pub struct PlotInput {
     pub ospa_window: usize,
     /// Also write each picture as a PNG beside its SVG.
     pub png: bool,
+    /// A run's camera health (`[output] health`): each camera's windowed
+    /// mean NIS over time (`health.svg`).
+    pub health: Option<Vec<HealthRow>>,
 }
 
 /// Draws everything `input` asks for into `out` (created if needed) and
@@ -170,6 +174,15 @@ fn render(input: &PlotInput) -> Result<Vec<(String, Vec<u8>)>> {
         let series =
             mot::ospa2_per_frame(gt, &tracks, mot::Distance::Giou, mot::OSPA_CUTOFF, window);
         save("ospa.svg".into(), ospa_svg(&series, window)?)?;
+    }
+    if let Some(rows) = &input.health {
+        let rows: Vec<HealthRow> = rows
+            .iter()
+            .filter(|r| input.from.is_none_or(|f| r.frame >= f))
+            .filter(|r| input.to.is_none_or(|t| r.frame <= t))
+            .cloned()
+            .collect();
+        save("health.svg".into(), health_svg(&rows)?)?;
     }
     if let Some(poses) = &input.poses {
         let by_frame = poses_by_frame(poses);
@@ -597,13 +610,57 @@ pub fn ospa_svg(series: &[(i64, f64)], window: usize) -> Result<String> {
 }
 
 /// Colours of the series of [`lines_svg`], in order: distinct on white and
-/// for the common colour-vision deficiencies (blue, vermilion, green, purple).
-const SERIES_COLOURS: [RGBColor; 4] = [
+/// for the common colour-vision deficiencies (blue, vermilion, green,
+/// purple, orange).
+const SERIES_COLOURS: [RGBColor; 5] = [
     RGBColor(0, 90, 181),
     RGBColor(220, 50, 32),
     RGBColor(0, 140, 70),
     RGBColor(120, 60, 160),
+    RGBColor(230, 159, 0),
 ];
+
+/// Each camera's windowed mean NIS over time from a health CSV, one line
+/// per camera (in the order they first appear), with a dotted line at every
+/// frame where a camera changed state; the legend names each camera's
+/// changes (`sim2: drifted@118`).
+pub fn health_svg(rows: &[HealthRow]) -> Result<String> {
+    let mut order: Vec<&str> = Vec::new();
+    let mut series: Vec<(String, Vec<(i64, f64)>)> = Vec::new();
+    let mut changes: Vec<Vec<String>> = Vec::new();
+    let mut last: Vec<&str> = Vec::new();
+    let mut marks = Vec::new();
+    for r in rows {
+        let k = match order.iter().position(|c| *c == r.camera) {
+            Some(k) => k,
+            None => {
+                order.push(&r.camera);
+                series.push((r.camera.clone(), Vec::new()));
+                changes.push(Vec::new());
+                last.push("ok");
+                order.len() - 1
+            }
+        };
+        series[k].1.push((r.frame, r.nis_mean));
+        if r.status != last[k] {
+            changes[k].push(format!("{}@{}", r.status, r.frame));
+            marks.push(r.frame);
+            last[k] = &r.status;
+        }
+    }
+    for ((name, _), ch) in series.iter_mut().zip(&changes) {
+        if !ch.is_empty() {
+            *name = format!("{name}: {}", ch.join(", "));
+        }
+    }
+    lines_svg(
+        "Mean normalised innovation squared of each camera's boxes (expected 4 for a perfect model)",
+        "windowed mean NIS",
+        &series,
+        &marks,
+        4.0,
+    )
+}
 
 /// A line chart of several named series over frames, with a legend and
 /// dotted vertical lines at the frames of `marks` (e.g. where a schedule

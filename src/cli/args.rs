@@ -340,6 +340,10 @@ pub struct PlotArgs {
     /// OSPA(2) window, frames.
     #[arg(long, value_name = "N", default_value_t = 10)]
     pub window: usize,
+    /// Camera health CSV of the run (`health.svg`: each camera's NIS over
+    /// time; default: the config's `[output] health`, when that file exists).
+    #[arg(long, value_name = "FILE")]
+    pub health: Option<PathBuf>,
     /// Floor area to outline, metres: `X0,X1,Y0,Y1` (default: the config's
     /// `[area]`).
     #[arg(long, value_name = "X0,X1,Y0,Y1")]

@@ -624,6 +624,11 @@ pub fn plot(args: &PlotArgs) -> Result<()> {
         .poses
         .clone()
         .or_else(|| output.and_then(|o| o.poses.clone()).filter(|p| p.is_file()));
+    let health = args.health.clone().or_else(|| {
+        output
+            .and_then(|o| o.health.clone())
+            .filter(|p| p.is_file())
+    });
     let mut input = PlotInput {
         tracks: mot::read_boxes(&tracks)?,
         gt: args.gt.as_deref().map(mot::read_boxes).transpose()?,
@@ -637,6 +642,10 @@ pub fn plot(args: &PlotArgs) -> Result<()> {
         ospa: args.ospa,
         ospa_window: args.window,
         png: args.png,
+        health: health
+            .as_deref()
+            .map(track::app::health_csv::read_health)
+            .transpose()?,
     };
     if input.area.is_none() {
         if let Some(a) = cfg.as_ref().and_then(|c| c.area.as_ref()) {
@@ -665,6 +674,9 @@ pub fn plot(args: &PlotArgs) -> Result<()> {
     }
     if let Some(p) = &args.gt_poses {
         inputs.push(("ground-truth poses", p));
+    }
+    if let Some(h) = &health {
+        inputs.push(("health input", h));
     }
     let files = track::app::plot::run_checked(&input, &args.out, &inputs)?;
     if args.json {

@@ -358,6 +358,8 @@ pub struct Health {
     tracks: usize,
     /// Minimum track age (frames) for the lag fit.
     lag_min_hits: usize,
+    /// Buffer of the other cameras' values (see [`Health::others`]).
+    buf: Vec<f64>,
     frame: i64,
     first: Option<i64>,
 }
@@ -387,6 +389,7 @@ impl Health {
             seen: Vec::new(),
             tracks: 0,
             lag_min_hits: (LAG_MIN_AGE * params.fps).ceil() as usize,
+            buf: Vec::new(),
             frame: 0,
             first: None,
         }
@@ -555,16 +558,24 @@ impl Health {
 
     /// The others' median of a statistic, over cameras that are on and have
     /// enough samples; `None` when fewer than [`MIN_OTHERS`] have.
-    fn others(&self, c: usize, stat: impl Fn(&CameraState) -> Option<f64>) -> Option<f64> {
-        let mut v: Vec<f64> = self
-            .cameras
-            .iter()
-            .enumerate()
-            .filter(|&(o, s)| o != c && s.on)
-            .filter_map(|(_, s)| stat(s))
-            .filter(|x| x.is_finite())
-            .collect();
-        (v.len() >= MIN_OTHERS).then(|| median(&mut v))
+    /// The values go through `buf`, kept between frames, so the per-frame
+    /// decision does not allocate.
+    fn others(
+        cameras: &[CameraState],
+        buf: &mut Vec<f64>,
+        c: usize,
+        stat: impl Fn(&CameraState) -> Option<f64>,
+    ) -> Option<f64> {
+        buf.clear();
+        buf.extend(
+            cameras
+                .iter()
+                .enumerate()
+                .filter(|&(o, s)| o != c && s.on)
+                .filter_map(|(_, s)| stat(s))
+                .filter(|x| x.is_finite()),
+        );
+        (buf.len() >= MIN_OTHERS).then(|| median(buf))
     }
 
     /// Decides every camera's state at the end of the frame.
@@ -584,9 +595,10 @@ impl Health {
             if !self.cameras[c].on {
                 continue;
             }
-            let nis_ref = self.others(c, nis);
-            let lag_ref = self.others(c, lag);
-            let matched_ref = self.others(c, matched);
+            let buf = &mut self.buf;
+            let nis_ref = Self::others(&self.cameras, buf, c, nis);
+            let lag_ref = Self::others(&self.cameras, buf, c, lag);
+            let matched_ref = Self::others(&self.cameras, buf, c, matched);
             let s = &self.cameras[c];
             let current = s.status.unwrap_or(CameraStatus::Ok);
             // Each test: (entering, staying).

@@ -16,6 +16,7 @@ mod fuzz;
 mod fuzz_common;
 mod fuzz_regressions;
 mod fuzz_values;
+mod health;
 mod io_readers;
 mod long_run;
 mod paths;

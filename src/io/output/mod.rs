@@ -25,7 +25,6 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 pub mod csv;
-pub mod health;
 
 use crate::error::{Error, Result};
 use crate::io::files::{
