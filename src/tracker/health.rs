@@ -18,6 +18,7 @@
 
 use crate::model::camera::Camera;
 use crate::model::frame::Frame;
+use crate::numeric::elementary::exp;
 use crate::tracker::associate::{AssocScratch, Association, Candidate};
 use crate::tracker::state::Track;
 
@@ -280,6 +281,11 @@ struct CameraState {
     alive_frames: usize,
     /// Whether the camera was on in this frame.
     on: bool,
+    /// This frame's windowed NIS mean, lag and matched fraction (NaN
+    /// without enough samples), computed once per frame for every test.
+    now: [f64; 3],
+    /// This frame's lag and its standard error.
+    lag_now: (f64, f64),
 }
 
 impl CameraState {
@@ -486,8 +492,8 @@ impl Health {
             let z = &cand.z;
             s.nis.add(inn.mahalanobis2(z), lambda);
             // Centre residual of the box: the mean of its edges' residuals.
-            let (w, h) = (z[2].exp(), z[3].exp());
-            let (wh, hh) = (inn.z_hat[2].exp(), inn.z_hat[3].exp());
+            let (w, h) = (exp(z[2]), exp(z[3]));
+            let (wh, hh) = (exp(inn.z_hat[2]), exp(inn.z_hat[3]));
             let rx = (z[0] + 0.5 * w) - (inn.z_hat[0] + 0.5 * wh);
             let ry = (z[1] + 0.5 * h) - (inn.z_hat[1] + 0.5 * hh);
             s.res_x.add(rx, lambda);
@@ -582,10 +588,30 @@ impl Health {
     pub fn end_frame(&mut self) {
         self.count_matches();
         let frame = self.frame;
-        let nis = |s: &CameraState| (s.nis.samples() >= MIN_SAMPLES).then(|| s.nis.mean());
-        let lag = |s: &CameraState| (s.lag.samples() >= MIN_SAMPLES).then(|| s.lag.lag().0);
-        let matched =
-            |s: &CameraState| (s.matched.samples() >= MIN_SAMPLES).then(|| s.matched.mean());
+        for s in self.cameras.iter_mut().filter(|s| s.on) {
+            let enough = |m: &Moments| m.samples() >= MIN_SAMPLES;
+            s.lag_now = if s.lag.samples() >= MIN_SAMPLES {
+                s.lag.lag()
+            } else {
+                (f64::NAN, f64::NAN)
+            };
+            s.now = [
+                if enough(&s.nis) {
+                    s.nis.mean()
+                } else {
+                    f64::NAN
+                },
+                s.lag_now.0,
+                if enough(&s.matched) {
+                    s.matched.mean()
+                } else {
+                    f64::NAN
+                },
+            ];
+        }
+        let nis = |s: &CameraState| Some(s.now[0]);
+        let lag = |s: &CameraState| Some(s.now[1]);
+        let matched = |s: &CameraState| Some(s.now[2]);
         let z_on = self.params.sigmas;
         let z_off = 0.5 * z_on;
         let min_lag = LAG_FRAMES / self.params.fps;
@@ -614,9 +640,9 @@ impl Health {
                 }
                 None => (false, current == CameraStatus::Dead),
             };
-            let lagging = match (lag_ref, s.lag.samples() >= MIN_SAMPLES) {
+            let lagging = match (lag_ref, s.lag_now.0.is_finite()) {
                 (Some(r), true) => {
-                    let (l, se) = s.lag.lag();
+                    let (l, se) = s.lag_now;
                     let d = l - r;
                     let z = d / se.max(1e-9);
                     (z > lag_on && d > min_lag, z > lag_off && d > 0.5 * min_lag)
