@@ -105,10 +105,11 @@ const LAG_SIGMAS_FACTOR: f64 = 1.6;
 /// Tracks younger than this (s) do not enter the lag fit: their velocity is
 /// still mostly the prior's.
 const LAG_MIN_AGE: f64 = 1.0;
-/// A lag is only measured while people move: the RMS of the fitted
-/// velocities about their mean must reach this (m/s). Shelf's people mostly
-/// stand at a table, and a fit on their jitter reads lags of seconds.
-const LAG_MIN_SPEED: f64 = 0.3;
+/// A lag is only measured while people move: the RMS of the fitted image
+/// velocities about their mean must reach this (box heights per second,
+/// about 0.3 m/s of walking across the view). Shelf's people mostly stand
+/// at a table, and a fit on their jitter reads lags of seconds.
+const LAG_MIN_SPEED: f64 = 0.15;
 /// Identical non-empty detection lists in a row that make a camera `frozen`:
 /// a real detector's boxes never repeat to the bit, but a video may hold a
 /// duplicated frame or two.
@@ -190,8 +191,9 @@ impl Moments {
     }
 }
 
-/// Exponentially weighted least squares of the floor residual `r` on the
-/// track's floor velocity `v` with an intercept: `r = b - lag v + e`.
+/// Exponentially weighted least squares of the box centre residual `r` on
+/// the track centre's image velocity `v` (both in box heights) with an
+/// intercept: `r = b - lag v + e`.
 #[derive(Debug, Clone, Copy, Default)]
 struct LagFit {
     w: f64,
@@ -505,13 +507,18 @@ impl Health {
             if track.hits < self.lag_min_hits {
                 continue;
             }
+            // The image velocity of the track's centre, by projecting where
+            // it will be a tenth of a second on; residual and velocity in
+            // predicted box heights, so near and far people weigh alike (a
+            // box's noise grows with its size).
             let (p, v) = (track.kin.centre(), track.kin.velocity());
-            let r = [cand.floor.x - p.x, cand.floor.y - p.y];
-            // Far people's floor points scatter more: weight by the inverse
-            // variance of the floor point (plus a floor of 5 cm for the
-            // track's own uncertainty).
-            let weight = 1.0 / (cand.floor_std * cand.floor_std + 0.0025);
-            s.lag.add(r, [v.x, v.y], weight, lambda);
+            let (Some(a), Some(b)) = (camera.project(&p), camera.project(&(p + 0.1 * v))) else {
+                continue;
+            };
+            let scale = 1.0 / hh.max(1.0);
+            let r = [rx * scale, ry * scale];
+            let vi = [(b.x - a.x) * 10.0 * scale, (b.y - a.y) * 10.0 * scale];
+            s.lag.add(r, vi, 1.0, lambda);
         }
     }
 
