@@ -98,8 +98,9 @@ const BASELINE_WINDOWS: f64 = 10.0;
 const LAG_FRAMES: f64 = 1.5;
 /// The lag's standard error treats the matches as independent, but a
 /// track's residual and velocity errors persist over many frames (the
-/// filter's memory), so its z overstates the evidence: on Shelf it reaches
-/// 6.9 without any lag. The lag test asks for this many times
+/// filter's memory), so its z overstates the evidence: without any lag it
+/// reaches 19 on CMC (lags under 1.2 frames) and 9 on Shelf. The lag test
+/// asks for this many times
 /// `health_sigmas`.
 const LAG_SIGMAS_FACTOR: f64 = 1.6;
 /// Tracks younger than this (s) do not enter the lag fit: their velocity is

@@ -5,7 +5,7 @@
 //!
 //! The simulated scene is the issue's: `--ring 4 --people 6 --frames 300
 //! --seed 1`. Measured (release build, docs/health.md): rotate -> drifted
-//! at 118, lag -> lagging at 125, freeze -> frozen at 52, dead -> dead at 56.
+//! at 118, lag -> lagging at 124, freeze -> frozen at 52, dead -> dead at 56.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
