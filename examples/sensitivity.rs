@@ -612,8 +612,8 @@ fn run(case: &Case, params: &TrackerParams) -> Res<Score> {
         case.frames.iter().cloned().map(Ok),
         &cfg.source,
         &RunOptions {
-            progress: false,
             shared_pool: true,
+            ..RunOptions::default()
         },
         |n, tracks| {
             est.extend(tracks.iter().map(|t| BoxRow {

@@ -20,10 +20,11 @@ use crate::error::{Error, Result};
 #[derive(Debug, Clone, serde::Serialize)]
 #[serde(untagged)]
 pub enum Outcome {
-    /// A run on detection files (boxed, as the other: summaries are a few
-    /// hundred bytes and outcomes are moved between threads).
+    /// A run on detection files (boxed, like the demo's: with the cameras'
+    /// health a summary is a few hundred bytes).
     Run(Box<RunSummary>),
-    /// A config with `[simulation]`: the run and its scores.
+    /// A config with `[simulation]`: the run and its scores (boxed: the
+    /// scores make it several times the size of a plain run's summary).
     Demo(Box<DemoSummary>),
 }
 
@@ -73,6 +74,7 @@ pub fn run_many(
     let opts = RunOptions {
         progress: false,
         shared_pool: true,
+        health_warnings: true,
     };
     paths
         .par_iter()

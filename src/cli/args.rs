@@ -269,6 +269,14 @@ pub struct SimulateArgs {
     /// noise as person; 3: people are easily told apart). Needs --embeddings.
     #[arg(long, value_name = "S", requires = "embeddings")]
     pub separability: Option<f64>,
+    /// Make a camera go wrong from frame FROM on (repeatable):
+    /// `NAME:rotate:FROM:DEGREES` (bumped: its true pose turns by DEGREES of
+    /// yaw, the written calibration stays), `NAME:lag:FROM:FRAMES` (shows the
+    /// scene FRAMES frames late), `NAME:freeze:FROM` (repeats its detections
+    /// of frame FROM-1), `NAME:dead:FROM` (detects nobody; only its false
+    /// positives remain).
+    #[arg(long, value_name = "CAM:KIND:FROM[:AMOUNT]")]
+    pub fault: Vec<String>,
     /// Keypoint convention of the detections.
     #[arg(long, value_enum, default_value = "none")]
     pub keypoints: SimKeypointsArg,
@@ -348,6 +356,10 @@ pub struct PlotArgs {
     /// OSPA(2) window, frames.
     #[arg(long, value_name = "N", default_value_t = 10)]
     pub window: usize,
+    /// Camera health CSV of the run (`health.svg`: each camera's NIS over
+    /// time; default: the config's `[output] health`, when that file exists).
+    #[arg(long, value_name = "FILE")]
+    pub health: Option<PathBuf>,
     /// Floor area to outline, metres: `X0,X1,Y0,Y1` (default: the config's
     /// `[area]`).
     #[arg(long, value_name = "X0,X1,Y0,Y1")]

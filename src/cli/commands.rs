@@ -31,6 +31,7 @@ pub fn run(args: &RunArgs) -> i32 {
             let opts = RunOptions {
                 progress: !args.quiet,
                 shared_pool: false,
+                health_warnings: true,
             };
             let outcome = many::run_one(one, &args.set, &opts, |cfg| {
                 if let Some(t) = &args.tracks {
@@ -160,6 +161,7 @@ pub fn demo(args: &DemoArgs) -> Result<()> {
     let opts = RunOptions {
         progress: !args.quiet,
         shared_pool: false,
+        health_warnings: true,
     };
     let summary = demo::run(&cfg, &opts)?;
     report_demo(
@@ -250,6 +252,11 @@ pub fn simulate(args: &SimulateArgs) -> Result<()> {
     for text in &args.camera_off {
         cfg.camera_off
             .push(parse_camera_off(text, &cameras).map_err(|m| flag("--camera-off", m))?);
+    }
+    let names: Vec<&str> = cameras.iter().map(|c| c.name.as_str()).collect();
+    for text in &args.fault {
+        cfg.faults
+            .push(sim::fault::parse_fault(text, &names).map_err(|m| flag("--fault", m))?);
     }
     let inputs: Vec<(&str, &Path)> = args
         .cameras
@@ -639,6 +646,11 @@ pub fn plot(args: &PlotArgs) -> Result<()> {
         .poses
         .clone()
         .or_else(|| output.and_then(|o| o.poses.clone()).filter(|p| p.is_file()));
+    let health = args.health.clone().or_else(|| {
+        output
+            .and_then(|o| o.health.clone())
+            .filter(|p| p.is_file())
+    });
     let mut input = PlotInput {
         tracks: mot::read_boxes(&tracks)?,
         gt: args.gt.as_deref().map(mot::read_boxes).transpose()?,
@@ -652,6 +664,10 @@ pub fn plot(args: &PlotArgs) -> Result<()> {
         ospa: args.ospa,
         ospa_window: args.window,
         png: args.png,
+        health: health
+            .as_deref()
+            .map(track::app::health_csv::read_health)
+            .transpose()?,
     };
     if input.area.is_none() {
         if let Some(a) = cfg.as_ref().and_then(|c| c.area.as_ref()) {
@@ -680,6 +696,9 @@ pub fn plot(args: &PlotArgs) -> Result<()> {
     }
     if let Some(p) = &args.gt_poses {
         inputs.push(("ground-truth poses", p));
+    }
+    if let Some(h) = &health {
+        inputs.push(("health input", h));
     }
     let files = track::app::plot::run_checked(&input, &args.out, &inputs)?;
     if args.json {
