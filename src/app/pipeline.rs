@@ -91,6 +91,7 @@ fn track_frames_here(
     let start = Instant::now();
     source::check_outputs(cfg, &[])?;
     let schedule = source::camera_off_schedule(cfg, &cameras)?;
+    let clocks = source::clocks(cfg, &cameras)?;
     let expected = cfg.detections.keypoints.count();
     let (mut tracks_out, mut poses_out) = io::create_writers_with(
         cfg.output.format,
@@ -146,17 +147,14 @@ fn track_frames_here(
                     skipped.saturating_add(usize::try_from(to - number + 1).unwrap_or(usize::MAX));
                 break;
             }
-            let empty = Frame {
-                number,
-                views: vec![Some(Vec::new()); cameras],
-            };
+            let empty = Frame::new(number, vec![Some(Vec::new()); cameras]);
             let (r, b) = step_one(
                 empty,
                 &mut tracker,
                 &mut tracks_out,
                 &mut poses_out,
                 expected,
-                &schedule,
+                (&schedule, &clocks),
                 input,
                 &mut each,
             )?;
@@ -172,7 +170,7 @@ fn track_frames_here(
             &mut tracks_out,
             &mut poses_out,
             expected,
-            &schedule,
+            (&schedule, &clocks),
             input,
             &mut each,
         )?;
@@ -231,11 +229,18 @@ fn step_one(
     tracks_out: &mut Option<io::output::BoxedWriter>,
     poses_out: &mut Option<io::output::BoxedWriter>,
     expected: Option<usize>,
-    schedule: &[(usize, i64, i64)],
+    (schedule, clocks): (&[(usize, i64, i64)], &[source::Clock]),
     input: &Path,
     each: &mut impl FnMut(i64, &[TrackEstimate]),
 ) -> Result<(Written, Duration)> {
-    source::prepare(&mut frame, tracker.cameras(), expected, schedule, input)?;
+    source::prepare(
+        &mut frame,
+        tracker.cameras(),
+        expected,
+        schedule,
+        clocks,
+        input,
+    )?;
     let t0 = Instant::now();
     let estimates = tracker.step(&frame);
     let busy = t0.elapsed();
@@ -263,6 +268,8 @@ pub fn convert(cfg: &Config, out: &Path) -> Result<usize> {
     only_inputs.output = Default::default();
     source::check_outputs(&only_inputs, &[("converted", out, OutputKind::File)])?;
     let (cameras, frames) = source::open(cfg)?;
+    // The converted file carries the times `[[clock]]` gives.
+    let clocks = source::clocks(cfg, &cameras)?;
     let names = cameras.iter().map(|c| c.name.clone()).collect();
     let cameras = cameras.len();
     let mut writer = io::JsonlWriter::create(out, names)?;
@@ -285,14 +292,15 @@ pub fn convert(cfg: &Config, out: &Path) -> Result<usize> {
                 ));
             }
             for number in l + 1..frame.number {
-                writer.write_frame(&Frame {
-                    number,
-                    views: vec![Some(Vec::new()); cameras],
-                })?;
+                let mut empty = Frame::new(number, vec![Some(Vec::new()); cameras]);
+                source::apply_clocks(&mut empty, &clocks);
+                writer.write_frame(&empty)?;
                 n += 1;
             }
         }
         last = Some(frame.number);
+        let mut frame = frame;
+        source::apply_clocks(&mut frame, &clocks);
         writer.write_frame(&frame)?;
         n += 1;
     }

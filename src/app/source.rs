@@ -7,8 +7,8 @@
 //! with its cameras. The batch pipeline, the stream mode, `convert` and the
 //! demo all read through here, so a simulated scene behaves exactly as
 //! recorded input. Each frame is then undistorted, checked against the
-//! promised keypoint convention and switched off where `[[camera_off]]`
-//! says ([`prepare`]).
+//! promised keypoint convention, given the times of `[[clock]]` and
+//! switched off where `[[camera_off]]` says ([`prepare`]).
 
 use std::borrow::Cow;
 use std::path::Path;
@@ -111,14 +111,86 @@ pub fn prepare(
     cameras: &[Camera],
     expected: Option<usize>,
     schedule: &[(usize, i64, i64)],
+    clocks: &[Clock],
     source: &Path,
 ) -> Result<()> {
     // Detections come in the real (distorted) image; the tracker's camera
     // model is a pure pinhole, so undistort them first.
     undistort_frame(frame, cameras);
     check_keypoints(frame, expected, cameras, source)?;
+    apply_clocks(frame, clocks);
     apply_camera_off(frame, schedule);
     Ok(())
+}
+
+/// One camera's clock (`[[clock]]`): its image of frame `n` was taken at
+/// `t + offset_s` when the input gives the time `t`, else at
+/// `n / fps + offset_s`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Clock {
+    /// Seconds added to the camera's times.
+    pub offset_s: f64,
+    /// Frames per second, for input without times.
+    pub fps: f64,
+}
+
+/// The clock of every camera, in calibration order; empty without
+/// `[[clock]]` (the input's own times, if any, are used as they are).
+/// Unknown names are errors naming the key.
+pub fn clocks(cfg: &Config, cameras: &[Camera]) -> Result<Vec<Clock>> {
+    if cfg.clock.is_empty() {
+        return Ok(Vec::new());
+    }
+    let mut out = vec![
+        Clock {
+            offset_s: 0.0,
+            fps: cfg.tracker.fps,
+        };
+        cameras.len()
+    ];
+    for (i, c) in cfg.clock.iter().enumerate() {
+        let k = cameras
+            .iter()
+            .position(|cam| cam.name == c.camera)
+            .ok_or_else(|| {
+                let names: Vec<&str> = cameras.iter().map(|c| c.name.as_str()).collect();
+                Error::config(
+                    &cfg.source,
+                    format!("clock[{i}].camera"),
+                    format!(
+                        "no camera named `{}` (known: {})",
+                        c.camera,
+                        names.join(", ")
+                    ),
+                )
+            })?;
+        out[k] = Clock {
+            offset_s: c.offset_s,
+            fps: c.fps.unwrap_or(cfg.tracker.fps),
+        };
+    }
+    Ok(out)
+}
+
+/// Gives `frame` the times of `clocks` (nothing when `clocks` is empty):
+/// the input's times plus the offsets, or `number / fps + offset_s` for
+/// input without times.
+pub fn apply_clocks(frame: &mut Frame, clocks: &[Clock]) {
+    if clocks.is_empty() {
+        return;
+    }
+    let given = !frame.times.is_empty();
+    frame.times.resize(clocks.len(), None);
+    for (c, (t, clock)) in frame.times.iter_mut().zip(clocks).enumerate() {
+        *t = if given {
+            t.map(|t| t + clock.offset_s)
+        } else {
+            frame
+                .views
+                .get(c)
+                .map(|_| frame.number as f64 / clock.fps + clock.offset_s)
+        };
+    }
 }
 
 /// The format named by the config.

@@ -114,6 +114,7 @@ where
 {
     let cameras = source::cameras(cfg)?;
     let schedule = source::camera_off_schedule(cfg, &cameras)?;
+    let clocks = source::clocks(cfg, &cameras)?;
     let expected = cfg.detections.keypoints.count();
     let frames = io::frames_from_reader(input, input_name, &cameras);
     let mut tracker = cfg.tracker(cameras);
@@ -128,6 +129,7 @@ where
             tracker.cameras(),
             expected,
             &schedule,
+            &clocks,
             input_name,
         )?;
         let estimates = tracker.step(&frame);

@@ -35,6 +35,27 @@ pub struct Frame {
     /// means the camera was off (it says nothing); `Some(vec![])` means it saw
     /// nobody.
     pub views: Vec<Option<Vec<Detection>>>,
+    /// When each camera took its image, in seconds on one common clock, one
+    /// entry per camera like `views`; empty when the input gives no times
+    /// (the cameras are in sync and the frames `1 / fps` apart). A camera
+    /// that is off may have `None`.
+    pub times: Vec<Option<f64>>,
+}
+
+impl Frame {
+    /// A frame without times (synchronous cameras).
+    pub fn new(number: i64, views: Vec<Option<Vec<Detection>>>) -> Frame {
+        Frame {
+            number,
+            views,
+            times: Vec::new(),
+        }
+    }
+
+    /// Camera `c`'s time, when the frame has times.
+    pub fn time(&self, c: usize) -> Option<f64> {
+        self.times.get(c).copied().flatten()
+    }
 }
 
 /// The estimate of one track at one frame, as written to the outputs.

@@ -226,7 +226,7 @@ impl Iterator for Simulation {
             })
             .collect();
         Some(SimFrame {
-            frame: Frame { number, views },
+            frame: Frame::new(number, views),
             truth,
         })
     }

@@ -232,6 +232,24 @@ pub struct CameraOff {
     pub to: i64,
 }
 
+/// `[[clock]]`: camera `camera`'s own clock. Its image of frame `n` was
+/// taken at `t + offset_s` when the input gives the time `t`, else at
+/// `n / fps + offset_s` (seconds). Cameras without an entry have offset 0
+/// and `tracker.fps`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ClockConfig {
+    /// Camera name as in the calibration.
+    pub camera: String,
+    /// Seconds added to the camera's times.
+    #[serde(default)]
+    pub offset_s: f64,
+    /// The camera's frame rate, for input without times. Default:
+    /// `tracker.fps`.
+    #[serde(default)]
+    pub fps: Option<f64>,
+}
+
 fn default_min_score() -> f64 {
     0.5
 }

@@ -11,7 +11,9 @@ mod simulation;
 
 pub use crate::model::area::Area;
 pub use crate::tracker::params::TrackerParams;
-pub use inputs::{CameraOff, CamerasConfig, CustomSkeleton, DetectionsConfig, KeypointSpec};
+pub use inputs::{
+    CameraOff, CamerasConfig, ClockConfig, CustomSkeleton, DetectionsConfig, KeypointSpec,
+};
 pub use output::OutputConfig;
 pub use simulation::SimulationConfig;
 
@@ -24,6 +26,9 @@ use std::path::{Path, PathBuf};
 /// Most frames a lost track may be kept (`tracker.max_missed_seconds` times
 /// `tracker.fps`).
 pub const MAX_MISSED_FRAMES: f64 = 1e6;
+
+/// Largest `[[clock]] offset_s` (seconds): a day; more is a unit mistake.
+pub const MAX_CLOCK_OFFSET_S: f64 = 86_400.0;
 
 /// A whole run: inputs, outputs and tracker parameters.
 #[derive(Debug, Clone, Deserialize)]
@@ -51,6 +56,9 @@ pub struct Config {
     /// Cameras switched off for frame ranges (reconfiguration experiments).
     #[serde(default)]
     pub camera_off: Vec<CameraOff>,
+    /// Cameras on their own clocks (`docs/clocks.md`).
+    #[serde(default)]
+    pub clock: Vec<ClockConfig>,
     /// Tracker parameters.
     #[serde(default)]
     pub tracker: TrackerParams,
@@ -193,6 +201,23 @@ impl Config {
         for (i, off) in self.camera_off.iter().enumerate() {
             if off.to < off.from {
                 return err(&format!("camera_off[{i}].to"), "is before `from`");
+            }
+        }
+        for (i, c) in self.clock.iter().enumerate() {
+            if !c.offset_s.is_finite() || c.offset_s.abs() > MAX_CLOCK_OFFSET_S {
+                return err(
+                    &format!("clock[{i}].offset_s"),
+                    &format!("must be a finite number of seconds within +-{MAX_CLOCK_OFFSET_S}"),
+                );
+            }
+            if c.fps.is_some_and(|f| !(f.is_finite() && f > 0.0)) {
+                return err(&format!("clock[{i}].fps"), "must be positive");
+            }
+            if let Some(j) = self.clock[..i].iter().position(|d| d.camera == c.camera) {
+                return err(
+                    &format!("clock[{i}].camera"),
+                    &format!("camera `{}` already has a clock in clock[{j}]", c.camera),
+                );
             }
         }
         self.tracker

@@ -66,6 +66,11 @@ pub const SECTIONS: &[Section] = &[
         keys: CAMERA_OFF,
     },
     Section {
+        name: "clock",
+        with_valid: false,
+        keys: CLOCK,
+    },
+    Section {
         name: "tracker",
         with_valid: true,
         keys: TRACKER,
@@ -378,6 +383,30 @@ const AREA: &[Key] = &[
         note: r##"none"##,
         valid: r##""##,
         doc: r##"Vertices `[[x, y], ...]` in order (at least 3; even-odd rule)."##,
+    },
+];
+
+const CLOCK: &[Key] = &[
+    Key {
+        key: "camera",
+        default: r##""##,
+        note: r##"required"##,
+        valid: r##""##,
+        doc: r##"Camera name as in the calibration (unknown names and a second entry for a camera are errors). Cameras without an entry have offset 0 and `tracker.fps`."##,
+    },
+    Key {
+        key: "offset_s",
+        default: r##""##,
+        note: r##"`0`"##,
+        valid: r##""##,
+        doc: r##"Seconds added to the camera's times: its image of frame `n` was taken at `t + offset_s` when the input gives times (`"t"` in JSON Lines), else at `n / fps + offset_s`. Finite, within a day. See `docs/clocks.md`."##,
+    },
+    Key {
+        key: "fps",
+        default: r##""##,
+        note: r##"`tracker.fps`"##,
+        valid: r##""##,
+        doc: r##"The camera's frame rate, for input without times (> 0)."##,
     },
 ];
 
@@ -742,6 +771,7 @@ mod tests {
         let text = match section {
             "" => "not_a_key = 1\n".to_string(),
             "camera_off" => "[[camera_off]]\nnot_a_key = 1\n".to_string(),
+            "clock" => "[[clock]]\nnot_a_key = 1\n".to_string(),
             s => format!("[{s}]\nnot_a_key = 1\n"),
         };
         // serde's own message: ours is cut to a sane length for users.

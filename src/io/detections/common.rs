@@ -123,7 +123,7 @@ pub(crate) fn grouped_stream(mut per_camera: Vec<ByFrame>) -> FrameStream {
             .iter_mut()
             .map(|m| Some(m.remove(&number).unwrap_or_default()))
             .collect();
-        Ok(Frame { number, views })
+        Ok(Frame::new(number, views))
     }))
 }
 
@@ -325,7 +325,7 @@ where
             };
             views.push(view);
         }
-        Some(Ok(Frame { number, views }))
+        Some(Ok(Frame::new(number, views)))
     }
 
     /// Exact: one frame per distinct file number, none after an error.

@@ -1,10 +1,16 @@
 //! The native detection format: JSON lines, one per camera and frame.
 //!
 //! ```text
-//! {"frame": 12, "camera": "Cam_1", "detections": [{"box": [left, top, width, height], "score": 0.93, "keypoints": [[x, y, score], ...], "embedding": [0.12, -0.4, ...]}]}
+//! {"frame": 12, "camera": "Cam_1", "t": 0.4812, "detections": [{"box": [left, top, width, height], "score": 0.93, "keypoints": [[x, y, score], ...], "embedding": [0.12, -0.4, ...]}]}
 //! {"frame": 12, "end": true}
 //! ```
 //!
+//! - `t` is optional: when the camera took this image, in seconds on a
+//!   clock common to all cameras (any origin). It belongs to the camera
+//!   line because each camera has its own clock; the tracker then predicts
+//!   to each camera's own time (`docs/clocks.md`). Either every camera line
+//!   has it or none does (a mix is an error naming both lines), it is
+//!   finite, and a camera's times increase from frame to frame.
 //! - `score` is optional (default 1.0), `keypoints` optional (default none);
 //!   a detection's keypoint count must be the same for every detection that
 //!   has keypoints. `embedding` is optional: the detector's appearance
@@ -43,6 +49,7 @@ use crate::model::frame::{Detection, Frame};
 struct RawLine {
     frame: i64,
     camera: Option<String>,
+    t: Option<f64>,
     detections: Option<Vec<RawDetection>>,
     #[serde(default)]
     end: bool,
@@ -169,6 +176,8 @@ pub fn frames_from_reader<R: BufRead + Send + 'static>(
         last_done: None,
         keypoint_count: None,
         embedding_dim: EmbeddingDim::default(),
+        timed: None,
+        last_time: vec![None; cameras.len()],
         done: false,
     })
 }
@@ -192,6 +201,10 @@ struct JsonlStream<R> {
     keypoint_count: Option<(usize, usize)>,
     /// Embedding dimension and where it was set.
     embedding_dim: EmbeddingDim,
+    /// Whether the camera lines carry `t`, and the first line that said so.
+    timed: Option<(bool, usize)>,
+    /// Per camera, its last `t` and the line it was on.
+    last_time: Vec<Option<(f64, usize)>>,
     done: bool,
 }
 
@@ -273,9 +286,9 @@ impl<R: BufRead> JsonlStream<R> {
                 }
             }
             if raw.end {
-                if raw.camera.is_some() || raw.detections.is_some() {
+                if raw.camera.is_some() || raw.detections.is_some() || raw.t.is_some() {
                     return Err(at(
-                        "an end line `{\"frame\": N, \"end\": true}` has no `camera` or `detections`"
+                        "an end line `{\"frame\": N, \"end\": true}` has no `camera`, `t` or `detections`"
                             .into(),
                     ));
                 }
@@ -302,6 +315,13 @@ impl<R: BufRead> JsonlStream<R> {
                     self.names.join(", ")
                 )));
             };
+            check_time(
+                &self.source,
+                (&mut self.timed, &mut self.last_time[cam]),
+                raw.t,
+                &name,
+                line_no,
+            )?;
             let dets = detections(
                 &self.source,
                 &mut self.keypoint_count,
@@ -327,6 +347,10 @@ impl<R: BufRead> JsonlStream<R> {
                 )));
             }
             *view = Some(dets);
+            if let Some(t) = raw.t {
+                frame.times.resize(self.names.len(), None);
+                frame.times[cam] = Some(t);
+            }
             if let Some(f) = finished {
                 self.last_done = Some(f.number);
                 return Ok(Some(f));
@@ -336,11 +360,48 @@ impl<R: BufRead> JsonlStream<R> {
 
     /// A frame with every camera off.
     fn empty_frame(&self, number: i64) -> Frame {
-        Frame {
-            number,
-            views: vec![None; self.names.len()],
+        Frame::new(number, vec![None; self.names.len()])
+    }
+}
+
+/// Checks camera `name`'s time `t` on line `line_no` of `source`: given on
+/// every camera line or on none (`timed`: whether the first line had one),
+/// finite, and later than the camera's `last`.
+fn check_time(
+    source: &Path,
+    (timed, last): (&mut Option<(bool, usize)>, &mut Option<(f64, usize)>),
+    t: Option<f64>,
+    name: &str,
+    line_no: usize,
+) -> Result<()> {
+    let at = |msg: String| Error::input(source, Some(line_no), msg);
+    match *timed {
+        None => *timed = Some((t.is_some(), line_no)),
+        Some((timed, first)) if timed != t.is_some() => {
+            let (with, without) = if timed {
+                (first, line_no)
+            } else {
+                (line_no, first)
+            };
+            return Err(at(format!(
+                    "line {with} has a time `t` and line {without} has none: give `t` on every camera line or on none"
+                )));
+        }
+        Some(_) => {}
+    }
+    let Some(t) = t else { return Ok(()) };
+    if !t.is_finite() {
+        return Err(at(format!("camera `{name}`: `t` is {t} (not finite)")));
+    }
+    if let Some((last, line)) = *last {
+        if t <= last {
+            return Err(at(format!(
+                    "camera `{name}`: `t` = {t} is not after its time {last} on line {line}: a camera's times must increase"
+                )));
         }
     }
+    *last = Some((t, line_no));
+    Ok(())
 }
 
 /// Validates and converts the detections of one line.
@@ -407,6 +468,8 @@ fn detections(
 struct OutLine<'a> {
     frame: i64,
     camera: &'a str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    t: Option<f64>,
     detections: Vec<OutDetection<'a>>,
 }
 
@@ -470,8 +533,15 @@ impl<W: Write> JsonlWriter<W> {
                 self.names.len()
             )));
         }
-        for (name, view) in self.names.iter().zip(&frame.views) {
+        for (c, (name, view)) in self.names.iter().zip(&frame.views).enumerate() {
             let Some(dets) = view else { continue };
+            let t = frame.time(c);
+            if t.is_some_and(|t| !t.is_finite()) {
+                return Err(Error::Internal(format!(
+                    "frame {}, camera `{name}`: time {t:?} is not finite",
+                    frame.number
+                )));
+            }
             for (j, d) in dets.iter().enumerate() {
                 let finite = d.score.is_finite()
                     && d.keypoints.iter().flatten().all(|v| v.is_finite())
@@ -490,6 +560,7 @@ impl<W: Write> JsonlWriter<W> {
             let line = OutLine {
                 frame: frame.number,
                 camera: name,
+                t,
                 detections: dets
                     .iter()
                     .map(|d| OutDetection {
@@ -650,6 +721,56 @@ mod tests {
         );
         assert!(error("not json").contains(":1:"));
         assert!(error("\n\n").contains("empty sequence"));
+    }
+
+    #[test]
+    fn times_are_read_checked_and_written_back() {
+        let line = |f: i64, c: &str, t: &str| {
+            format!("{{\"frame\": {f}, \"camera\": \"{c}\", \"t\": {t}, \"detections\": []}}\n")
+        };
+        let text = format!(
+            "{}{}{{\"frame\": 2, \"end\": true}}\n{}",
+            line(1, "A", "0.04"),
+            line(1, "B", "0.1"),
+            line(3, "B", "0.18")
+        );
+        let f = frames(&text);
+        assert_eq!(f[0].times, vec![Some(0.04), Some(0.1)]);
+        assert!(f[1].times.is_empty());
+        assert_eq!(f[2].times, vec![None, Some(0.18)]);
+        let mut w = JsonlWriter::new(Vec::new(), Path::new("out"), vec!["A".into(), "B".into()]);
+        for fr in &f {
+            w.write_frame(fr).unwrap();
+        }
+        let back: Vec<Frame> = frames_from_reader(
+            Cursor::new(w.into_inner().unwrap()),
+            Path::new("out"),
+            &cams(),
+        )
+        .collect::<Result<_>>()
+        .unwrap();
+        assert_eq!(back, f);
+        // Untimed frames have no times at all.
+        assert!(
+            frames("{\"frame\": 1, \"camera\": \"A\", \"detections\": []}\n")[0]
+                .times
+                .is_empty()
+        );
+        let untimed = "{\"frame\": 2, \"camera\": \"A\", \"detections\": []}\n";
+        let m = error(&format!("{}{untimed}", line(1, "A", "0.04")));
+        assert!(
+            m.contains("in.jsonl:2:") && m.contains("line 1 has a time"),
+            "{m}"
+        );
+        let m = error(&format!("{}{}", line(1, "A", "0.04"), line(2, "A", "0.04")));
+        assert!(
+            m.contains(":2:") && m.contains("must increase") && m.contains("line 1"),
+            "{m}"
+        );
+        let m = error("{\"frame\": 1, \"t\": 1, \"end\": true}\n");
+        assert!(m.contains("end line"), "{m}");
+        let m = error(&line(1, "A", "\"soon\""));
+        assert!(m.contains(":1:"), "{m}");
     }
 
     #[test]

@@ -93,7 +93,7 @@ pub(crate) fn stream(mut per_camera: Vec<ByFrame>, paths: &[PathBuf]) -> Result<
             .iter_mut()
             .map(|m| Some(m.remove(&number).unwrap_or_default()))
             .collect();
-        Ok(Frame { number, views })
+        Ok(Frame::new(number, views))
     })))
 }
 

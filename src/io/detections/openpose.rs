@@ -116,7 +116,7 @@ impl Iterator for OpenPoseStream {
             };
             views.push(view);
         }
-        Some(Ok(Frame { number, views }))
+        Some(Ok(Frame::new(number, views)))
     }
 
     /// Exact: one frame per distinct file number (the progress bar's ETA
