@@ -20,8 +20,9 @@ use crate::error::{Error, Result};
 #[derive(Debug, Clone, serde::Serialize)]
 #[serde(untagged)]
 pub enum Outcome {
-    /// A run on detection files.
-    Run(RunSummary),
+    /// A run on detection files (boxed, as the other: a summary is a few
+    /// hundred bytes).
+    Run(Box<RunSummary>),
     /// A config with `[simulation]`: the run and its scores (boxed: the
     /// scores make it several times the size of a plain run's summary).
     Demo(Box<DemoSummary>),
@@ -51,7 +52,7 @@ pub fn run_one(
     if cfg.simulation.is_some() {
         demo::run(&cfg, opts).map(|d| Outcome::Demo(Box::new(d)))
     } else {
-        pipeline::run(&cfg, opts).map(Outcome::Run)
+        pipeline::run(&cfg, opts).map(|s| Outcome::Run(Box::new(s)))
     }
 }
 

@@ -37,6 +37,10 @@ pub struct RunSummary {
     pub tracks_file: Option<PathBuf>,
     /// Poses output file, if written.
     pub poses_file: Option<PathBuf>,
+    /// Per camera the clock offset estimate at the end of the run (with
+    /// `tracker.estimate_offsets`; absent otherwise).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub clocks: Vec<crate::tracker::ClockEstimate>,
 }
 
 /// Options of a batch run that are not part of the config.
@@ -210,6 +214,7 @@ fn track_frames_here(
         stats,
         tracks_file: cfg.output.tracks.clone(),
         poses_file: cfg.output.poses.clone(),
+        clocks: tracker.clock_estimates(),
     })
 }
 

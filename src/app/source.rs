@@ -291,6 +291,8 @@ pub fn sim_config(sim: &SimulationConfig, fps: f64) -> SimConfig {
         skeleton: Skeleton::by_name(&sim.keypoints),
         area: sim.floor_area(),
         camera_off: Vec::new(),
+        max_offset_s: 0.0,
+        speed: 1.0,
     }
 }
 

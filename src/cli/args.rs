@@ -253,6 +253,15 @@ pub struct SimulateArgs {
     /// (repeatable; ring cameras are named sim1, sim2, ...).
     #[arg(long, value_name = "NAME:FROM-TO")]
     pub camera_off: Vec<String>,
+    /// Cameras on their own clocks: each camera's clock is offset by a
+    /// random 0 to MS milliseconds (default 100), its images are taken at
+    /// its own times and `detections.jsonl` carries them (`"t"`);
+    /// `clocks.json` has the true offsets.
+    #[arg(long, value_name = "MS", num_args = 0..=1, default_missing_value = "100")]
+    pub offsets: Option<f64>,
+    /// Scale of the people's speeds: 1 walks (1-1.5 m/s), 3 runs (3-4.5 m/s).
+    #[arg(long, value_name = "X", default_value_t = 1.0)]
+    pub speed: f64,
     /// Keypoint convention of the detections.
     #[arg(long, value_enum, default_value = "none")]
     pub keypoints: SimKeypointsArg,

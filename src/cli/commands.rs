@@ -232,6 +232,14 @@ pub fn simulate(args: &SimulateArgs) -> Result<()> {
         return Err(flag("--fps", format!("must be positive, got {}", args.fps)));
     }
     let mut cfg = source::sim_config(&spec, args.fps);
+    cfg.speed = args.speed;
+    cfg.validate()
+        .map_err(|(k, m)| flag(&format!("--{}", k.replace('_', "-")), m))?;
+    if let Some(ms) = args.offsets {
+        cfg.max_offset_s = ms / 1000.0;
+        cfg.validate()
+            .map_err(|(_, m)| flag("--offsets", format!("{ms} ms: the largest offset {m}")))?;
+    }
     for text in &args.camera_off {
         cfg.camera_off
             .push(parse_camera_off(text, &cameras).map_err(|m| flag("--camera-off", m))?);
@@ -271,6 +279,7 @@ pub fn simulate(args: &SimulateArgs) -> Result<()> {
             "detections": file("detections.jsonl"),
             "gt_world": file("gt_world.txt"),
             "gt_pose3d": file("gt_pose3d.csv"),
+            "offsets_s": sim::camera_offsets(&cfg, cameras.len()),
         }))?)?;
     }
     Ok(())

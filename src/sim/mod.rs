@@ -12,6 +12,7 @@ pub mod rng;
 mod scene;
 pub mod sensor;
 
+use std::collections::VecDeque;
 use std::f64::consts::TAU;
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -53,6 +54,15 @@ pub struct SimConfig {
     /// `(camera index, first frame, last frame)`, inclusive: the camera is
     /// off (its view is `None`) over that range.
     pub camera_off: Vec<(usize, i64, i64)>,
+    /// Cameras on their own clocks: each camera's clock is offset by a
+    /// random `[0, max_offset_s)` seconds ([`camera_offsets`]) and it takes
+    /// its image of frame `k` at `k / fps + offset`, where the people have
+    /// moved on; the frames carry these times. 0 (default): synchronous
+    /// cameras, frames without times.
+    pub max_offset_s: f64,
+    /// Scale of the people's speeds and accelerations: 1 (default) walks at
+    /// 1-1.5 m/s, 3 runs at 3-4.5 m/s as in sports.
+    pub speed: f64,
 }
 
 impl Default for SimConfig {
@@ -70,6 +80,8 @@ impl Default for SimConfig {
             skeleton: None,
             area: [0.0, 6.0, 0.0, 6.0],
             camera_off: Vec::new(),
+            max_offset_s: 0.0,
+            speed: 1.0,
         }
     }
 }
@@ -80,7 +92,17 @@ impl SimConfig {
         let prob = |v: f64| (0.0..=1.0).contains(&v);
         let non_negative = |v: f64| v.is_finite() && v >= 0.0;
         let a = self.area;
-        let checks: [(bool, &'static str, &str); 8] = [
+        let checks: [(bool, &'static str, &str); 10] = [
+            (
+                self.speed.is_finite() && self.speed > 0.0 && self.speed <= 10.0,
+                "speed",
+                "must be in (0, 10]",
+            ),
+            (
+                self.max_offset_s.is_finite() && (0.0..=MAX_OFFSET_S).contains(&self.max_offset_s),
+                "max_offset_s",
+                "must be in [0, 10] seconds",
+            ),
             (
                 self.fps.is_finite() && self.fps > 0.0,
                 "fps",
@@ -122,6 +144,9 @@ impl SimConfig {
         }
     }
 }
+
+/// Largest clock offset of a simulated camera (s).
+pub const MAX_OFFSET_S: f64 = 10.0;
 
 /// Largest width or depth of a simulated walking area (m).
 pub const MAX_EXTENT: f64 = 10_000.0;
@@ -167,6 +192,48 @@ pub struct Simulation {
     camera_rngs: Vec<Rng>,
     /// Number of the next frame (1-based).
     next: i64,
+    /// Each camera's clock offset (s); empty for synchronous cameras.
+    offsets: Vec<f64>,
+    /// The truth of the next frame and of the frames after it, as far as
+    /// the largest offset looks ahead.
+    ahead: VecDeque<Vec<Truth>>,
+    /// Frames of the scene generated so far.
+    generated: i64,
+}
+
+/// The clock offsets (s) of `n` cameras under `cfg`: uniform in
+/// `[0, cfg.max_offset_s)`, from a random stream of their own, so the
+/// people and the detector noise are those of the synchronous scene with
+/// the same seed. Empty when `max_offset_s` is 0.
+pub fn camera_offsets(cfg: &SimConfig, n: usize) -> Vec<f64> {
+    if cfg.max_offset_s <= 0.0 {
+        return Vec::new();
+    }
+    let mut rng = Rng::stream(cfg.seed, OFFSET_STREAM);
+    (0..n).map(|_| rng.range(0.0, cfg.max_offset_s)).collect()
+}
+
+/// The random stream of the clock offsets (after the scene's 0 and the
+/// cameras' 1..=n).
+const OFFSET_STREAM: u64 = 1 << 40;
+
+/// The truth `w` of the way from `a` to `b` (same people, same order).
+fn lerp_truths(a: &[Truth], b: &[Truth], w: f64) -> Vec<Truth> {
+    let lerp = |p: &[f64; 3], q: &[f64; 3]| std::array::from_fn(|i| p[i] + w * (q[i] - p[i]));
+    a.iter()
+        .zip(b)
+        .map(|(p, q)| Truth {
+            id: p.id,
+            centre: lerp(&p.centre, &q.centre),
+            half: lerp(&p.half, &q.half),
+            joints: p
+                .joints
+                .iter()
+                .zip(&q.joints)
+                .map(|(x, y)| lerp(x, y))
+                .collect(),
+        })
+        .collect()
 }
 
 /// The simulated sequence for `cameras` and `cfg`, frame by frame. The same
@@ -186,10 +253,48 @@ pub fn simulate(cameras: &[Camera], cfg: &SimConfig) -> Simulation {
             .map(|i| Rng::stream(cfg.seed, 1 + i as u64))
             .collect(),
         next: 1,
+        offsets: camera_offsets(cfg, cameras.len()),
+        ahead: VecDeque::new(),
+        generated: 0,
     }
 }
 
 impl Simulation {
+    /// Each camera's clock offset (s); empty for synchronous cameras.
+    pub fn offsets(&self) -> &[f64] {
+        &self.offsets
+    }
+
+    /// The truth `j` frames after the next frame's (generating the scene
+    /// as far as needed).
+    fn truth_ahead(&mut self, j: usize) -> &[Truth] {
+        while self.ahead.len() <= j {
+            // Frame 1 shows the initial placement; every later frame one
+            // step on.
+            if self.generated > 0 {
+                self.scene.step();
+            }
+            self.generated += 1;
+            self.ahead
+                .push_back(self.scene.truths(self.cfg.skeleton.as_ref()));
+        }
+        &self.ahead[j]
+    }
+
+    /// What camera `c` sees of the next frame: the truth at its own time,
+    /// `offset * fps` frames after the frame's, interpolated between the
+    /// two frames around it.
+    fn truth_seen(&mut self, c: usize) -> Vec<Truth> {
+        let ahead = self.offsets.get(c).map_or(0.0, |o| o * self.cfg.fps);
+        let (j, w) = (ahead.floor() as usize, ahead.fract());
+        let a = self.truth_ahead(j).to_vec();
+        if w == 0.0 {
+            return a;
+        }
+        let b = self.truth_ahead(j + 1).to_vec();
+        lerp_truths(&a, &b, w)
+    }
+
     fn camera_on(&self, camera: usize, frame: i64) -> bool {
         !self
             .cfg
@@ -207,28 +312,39 @@ impl Iterator for Simulation {
             return None;
         }
         let number = self.next;
-        // Frame 1 shows the initial placement; every later frame one step on.
-        if number > 1 {
-            self.scene.step();
-        }
         self.next += 1;
-        let truth = self.scene.truths(self.cfg.skeleton.as_ref());
-        let views = (0..self.cameras.len())
-            .map(|c| {
-                self.camera_on(c, number).then(|| {
-                    sensor::observe(
-                        &self.cameras[c],
-                        &truth,
-                        &self.cfg,
-                        &mut self.camera_rngs[c],
-                    )
-                })
-            })
-            .collect();
-        Some(SimFrame {
-            frame: Frame::new(number, views),
-            truth,
-        })
+        let truth = self.truth_ahead(0).to_vec();
+        let mut views = Vec::with_capacity(self.cameras.len());
+        for c in 0..self.cameras.len() {
+            if !self.camera_on(c, number) {
+                views.push(None);
+                continue;
+            }
+            let seen = if self.offsets.is_empty() {
+                None
+            } else {
+                Some(self.truth_seen(c))
+            };
+            views.push(Some(sensor::observe(
+                &self.cameras[c],
+                seen.as_deref().unwrap_or(&truth),
+                &self.cfg,
+                &mut self.camera_rngs[c],
+            )));
+        }
+        self.ahead.pop_front();
+        let mut frame = Frame::new(number, views);
+        if !self.offsets.is_empty() {
+            // Honest times, to the microsecond (the file's precision).
+            let nominal = number as f64 / self.cfg.fps;
+            frame.times = self
+                .offsets
+                .iter()
+                .zip(&frame.views)
+                .map(|(o, v)| v.as_ref().map(|_| micro(nominal + o)))
+                .collect();
+        }
+        Some(SimFrame { frame, truth })
     }
 
     fn size_hint(&self) -> (usize, Option<usize>) {
@@ -300,6 +416,8 @@ struct CameraRecord<'a> {
 struct DetectionLine<'a> {
     frame: i64,
     camera: &'a str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    t: Option<f64>,
     detections: Vec<DetectionRecord>,
 }
 
@@ -315,6 +433,11 @@ struct DetectionRecord {
 /// the files small.
 fn milli(v: f64) -> f64 {
     (v * 1000.0).round() / 1000.0
+}
+
+/// Rounds seconds to the microsecond.
+fn micro(v: f64) -> f64 {
+    (v * 1e6).round() / 1e6
 }
 
 impl DetectionRecord {
@@ -347,6 +470,10 @@ pub fn write_dataset(cameras: &[Camera], cfg: &SimConfig, dir: &Path) -> Result<
     dets.finish()?;
     world.finish()?;
     pose.finish()?;
+    let offsets = camera_offsets(cfg, cameras.len());
+    if !offsets.is_empty() {
+        write_clocks(cameras, &offsets, &dir.join("clocks.json"))?;
+    }
     let path = dir.join("config.toml");
     std::fs::write(&path, config_toml(cfg)).map_err(|e| Error::io(&path, e))
 }
@@ -375,6 +502,19 @@ impl Output {
     }
 }
 
+/// `clocks.json`: the true clock offset of every camera,
+/// `{"cameras": [{"name", "offset_s"}]}`.
+fn write_clocks(cameras: &[Camera], offsets: &[f64], path: &Path) -> Result<()> {
+    let records: Vec<serde_json::Value> = cameras
+        .iter()
+        .zip(offsets)
+        .map(|(c, o)| serde_json::json!({ "name": c.name, "offset_s": micro(*o) }))
+        .collect();
+    let text = serde_json::to_string_pretty(&serde_json::json!({ "cameras": records }))
+        .map_err(|e| Error::Internal(format!("serialising clocks: {e}")))?;
+    std::fs::write(path, text + "\n").map_err(|e| Error::io(path, e))
+}
+
 fn write_cameras(cameras: &[Camera], path: &Path) -> Result<()> {
     let records: Vec<CameraRecord> = cameras
         .iter()
@@ -392,11 +532,12 @@ fn write_cameras(cameras: &[Camera], path: &Path) -> Result<()> {
 }
 
 fn write_detections(out: &mut Output, cameras: &[Camera], frame: &Frame) -> Result<()> {
-    for (cam, view) in cameras.iter().zip(&frame.views) {
+    for (c, (cam, view)) in cameras.iter().zip(&frame.views).enumerate() {
         let Some(dets) = view else { continue };
         let line = DetectionLine {
             frame: frame.number,
             camera: &cam.name,
+            t: frame.time(c),
             detections: dets.iter().map(DetectionRecord::new).collect(),
         };
         let text = serde_json::to_string(&line)

@@ -75,6 +75,8 @@ pub struct Scene {
     /// `[x0, x1, y0, y1]` waypoints are drawn from.
     goals: [f64; 4],
     dt: f64,
+    /// Scale of the walking speeds and accelerations (1: walking).
+    speed: f64,
     rng: Rng,
 }
 
@@ -88,6 +90,7 @@ impl Scene {
             inner,
             goals,
             dt: 1.0 / cfg.fps,
+            speed: cfg.speed,
             rng,
         };
         for i in 0..cfg.people {
@@ -128,7 +131,7 @@ impl Scene {
             pos,
             heading: self.rng.range(-PI, PI),
             speed: 0.0,
-            preferred_speed: self.rng.range(1.0, 1.5),
+            preferred_speed: self.rng.range(1.0, 1.5) * self.speed,
             height: self.rng.gauss(1.72, 0.07).clamp(1.55, 1.95),
             target,
             activity: Activity::Walk,
@@ -235,7 +238,8 @@ impl Scene {
         let w = &mut self.walkers[i];
         let dh = wrap(goal_heading - w.heading);
         w.heading = wrap(w.heading + dh.clamp(-turn_rate * dt, turn_rate * dt));
-        w.speed += (goal_speed - w.speed).clamp(-MAX_ACCEL * dt, MAX_ACCEL * dt);
+        let accel = MAX_ACCEL * self.speed;
+        w.speed += (goal_speed - w.speed).clamp(-accel * dt, accel * dt);
         let rate = dt / CROUCH_TIME;
         w.crouch += (crouch_goal - w.crouch).clamp(-rate, rate);
     }

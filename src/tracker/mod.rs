@@ -6,11 +6,14 @@
 //! camera: ground gate, [`measurement`] through the [`ukf`], cost matrix,
 //! assignment), [`update`] (box, then keypoints), [`birth`] (mean-shift on the
 //! floor, re-identification of lost tracks), and [`lifecycle`] (deletion of
-//! lost tracks, duplicate removal). [`state`] names the state layout once;
+//! lost tracks, duplicate removal). Cameras on their own clocks are
+//! processed in the order of their times, and [`clock`] estimates their
+//! offsets. [`state`] names the state layout once;
 //! [`params`] holds every parameter of the method.
 
 pub mod associate;
 pub mod birth;
+pub mod clock;
 pub mod keypoints;
 pub mod lifecycle;
 pub mod measurement;
@@ -22,4 +25,4 @@ pub mod ukf;
 pub mod update;
 
 pub use params::TrackerParams;
-pub use step::{frame_loop_pool, Stats, Tracker};
+pub use step::{frame_loop_pool, ClockEstimate, Stats, Tracker};

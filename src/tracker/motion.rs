@@ -3,7 +3,13 @@
 //!
 //! Process noise is the discrete white-noise acceleration model per axis,
 //! `Q = s^2 [[dt^4/4, dt^3/2], [dt^3/2, dt^2]]`, with `s` the acceleration
-//! standard deviation in m/s^2; the shape gets `var = s_shape^2 dt`.
+//! standard deviation in m/s^2; the shape gets `var = s_shape^2 |dt|`.
+//!
+//! The step `dt` is the frame period for synchronous cameras (one model,
+//! built once), or the time between two cameras' images when the cameras
+//! run on their own clocks ([`MotionModel::for_dt`]). It may be negative:
+//! a camera whose image of this frame is older than another camera's image
+//! of the last frame predicts back, with the same (conservative) noise.
 
 use crate::tracker::state::{
     Gaussian, KinMatrix, KpMatrix, CENTRE, KIN_DIM, KP_DIM, SHAPE, VELOCITY,
@@ -38,6 +44,9 @@ pub struct MotionModel {
     q_kin: KinMatrix,
     f_kp: KpMatrix,
     q_kp: KpMatrix,
+    /// What it was built from, for models of other steps.
+    noise: MotionNoise,
+    dt: f64,
 }
 
 impl MotionModel {
@@ -54,7 +63,7 @@ impl MotionModel {
         for (axis, &s) in axis_accel.iter().enumerate() {
             let (p, v) = (CENTRE + axis, VELOCITY + axis);
             add_white_accel(&mut q_kin, p, v, s, dt);
-            q_kin[(SHAPE + axis, SHAPE + axis)] = noise.shape * noise.shape * dt;
+            q_kin[(SHAPE + axis, SHAPE + axis)] = noise.shape * noise.shape * dt.abs();
         }
         let mut f_kp = KpMatrix::identity();
         let mut q_kp = KpMatrix::zeros();
@@ -68,6 +77,23 @@ impl MotionModel {
             q_kin,
             f_kp,
             q_kp,
+            noise: *noise,
+            dt,
+        }
+    }
+
+    /// The step this model predicts over (s).
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// The model of a step of `dt` seconds with the same noise: `self`
+    /// itself for its own step (no work), else a new one.
+    pub fn for_dt(&self, dt: f64) -> std::borrow::Cow<'_, MotionModel> {
+        if dt == self.dt {
+            std::borrow::Cow::Borrowed(self)
+        } else {
+            std::borrow::Cow::Owned(MotionModel::new(&self.noise, dt))
         }
     }
 
@@ -188,6 +214,34 @@ mod tests {
         m.predict_kin(&mut g);
         assert!((g.mean - mean).norm() < 1e-12);
         assert!((g.cov - cov).norm() < 1e-12);
+    }
+
+    #[test]
+    fn two_half_steps_move_the_mean_as_one_step_and_back_returns() {
+        let n = MotionNoise {
+            velocity_decay: 1.5,
+            ..noise()
+        };
+        let m = MotionModel::new(&n, 0.04);
+        let mut mean = KinVector::zeros();
+        mean[VELOCITY] = 1.2;
+        mean[VELOCITY + 1] = -0.5;
+        let g0 = Gaussian {
+            mean,
+            cov: KinMatrix::identity() * 0.01,
+        };
+        let (mut one, mut two) = (g0.clone(), g0.clone());
+        m.predict_kin(&mut one);
+        let half = m.for_dt(0.02);
+        half.predict_kin(&mut two);
+        half.predict_kin(&mut two);
+        assert!((one.mean - two.mean).norm() < 1e-12);
+        // Forward then back restores the mean; the covariance only grows.
+        m.for_dt(-0.04).predict_kin(&mut one);
+        assert!((one.mean - g0.mean).norm() < 1e-12);
+        assert!(one.cov[(CENTRE, CENTRE)] > 0.01 && one.cov[(SHAPE, SHAPE)] > 0.01);
+        // Its own step is the model itself, not a copy.
+        assert!(matches!(m.for_dt(0.04), std::borrow::Cow::Borrowed(_)));
     }
 
     #[test]

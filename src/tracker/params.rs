@@ -106,6 +106,15 @@ pub struct TrackerParams {
     /// the method's independent per-camera assignments do (false). Default false:
     /// on CMC2 a wrong pick in one camera no longer drags the others along.
     pub sequential_cameras: bool,
+    /// Estimate each camera's clock offset online from its matched boxes
+    /// and the tracks' velocities, relative to the first camera, and apply
+    /// it once confident (`src/tracker/clock.rs`, `docs/clocks.md`).
+    /// Turns on the time-ordered step even for input without times.
+    /// Default false.
+    pub estimate_offsets: bool,
+    /// An offset estimate is applied once its std is below this (s).
+    /// Default 0.01 (1.5 cm at walking speed).
+    pub offset_confident_std: f64,
     /// Mean-shift bandwidth of birth (m). Default 0.4.
     pub birth_bandwidth: f64,
     /// Distinct cameras that must see a new person before a track is born.
@@ -213,6 +222,8 @@ impl Default for TrackerParams {
             shape_jump_std: 0.5,
             shape_jump_rate: 1.0,
             sequential_cameras: false,
+            estimate_offsets: false,
+            offset_confident_std: 0.01,
             birth_bandwidth: 0.4,
             birth_min_cameras: 2,
             birth_min_fraction: 0.35,
@@ -254,6 +265,7 @@ impl TrackerParams {
             ("birth_vel_std", self.birth_vel_std),
             ("birth_shape_std", self.birth_shape_std),
             ("ut_alpha", self.ut_alpha),
+            ("offset_confident_std", self.offset_confident_std),
         ];
         for (k, v) in positive {
             if !(v.is_finite() && v > 0.0) {
@@ -343,6 +355,16 @@ impl TrackerParams {
 
 /// The stage parameters, each built from the one parameter tree.
 impl TrackerParams {
+    /// A camera's clock offset estimator: prior std 0.2 s (clocks that
+    /// disagree by more are a configuration error, not jitter), a random
+    /// walk of 0.2 ms per sqrt(s) (a quartz clock drifts by 0.01-0.1 ms/s;
+    /// the walk also lets the estimate follow its own correction), and
+    /// matches slower than 0.3 m/s unused (their residual is box noise and
+    /// sway, not lag).
+    pub fn offset_estimator(&self) -> crate::tracker::clock::OffsetEstimator {
+        crate::tracker::clock::OffsetEstimator::new(0.2, 0.0002, 0.3)
+    }
+
     /// Process noise of the motion model.
     pub fn motion_noise(&self) -> MotionNoise {
         MotionNoise {

@@ -9,6 +9,7 @@ use crate::tracker::associate::{
     associate, box_innovation, candidates, AssocParams, AssocScratch, Association, Candidate, Match,
 };
 use crate::tracker::birth::{distinct_cameras, mean_shift, one_per_camera, BirthPoint, BirthPrior};
+use crate::tracker::clock::OffsetEstimator;
 use crate::tracker::keypoints::{
     apply_body_prior, enough_joints, initial_keypoints, output_joints, KeypointInit,
 };
@@ -146,6 +147,31 @@ pub struct Tracker {
     /// Number of the frame being processed.
     frame: i64,
     stats: Stats,
+    /// With times: the time (s) the tracks were last predicted to.
+    time: Option<f64>,
+    /// Per camera its clock offset estimate; empty unless
+    /// `estimate_offsets`.
+    clocks: Vec<OffsetEstimator>,
+    /// Per camera the correction (s) added to its times: its estimate
+    /// minus the reference camera's, once that difference is confident.
+    applied: Vec<Option<f64>>,
+}
+
+/// One camera's clock as the tracker sees it at the end of the run.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ClockEstimate {
+    /// Camera name.
+    pub name: String,
+    /// Estimated offset (s) added to the camera's times, relative to the
+    /// first camera's clock.
+    pub offset_s: f64,
+    /// Its standard deviation (s); 0 for the reference camera.
+    pub offset_std_s: f64,
+    /// Whether the estimate is applied to the camera's times (it was
+    /// confident).
+    pub applied: bool,
+    /// Matches that measured it.
+    pub matches: usize,
 }
 
 impl Tracker {
@@ -157,6 +183,7 @@ impl Tracker {
         area: Option<Area>,
     ) -> Tracker {
         let ut = params.ut_params();
+        let cameras_len = cameras.len();
         Tracker {
             params: params.clone(),
             min_score,
@@ -176,6 +203,59 @@ impl Tracker {
             next_id: 1,
             frame: 0,
             stats: Stats::default(),
+            time: None,
+            clocks: if params.estimate_offsets {
+                (0..cameras_len)
+                    .map(|_| params.offset_estimator())
+                    .collect()
+            } else {
+                Vec::new()
+            },
+            applied: Vec::new(),
+        }
+    }
+
+    /// The clock offset estimates, per camera (empty unless
+    /// `estimate_offsets`); the first camera is the reference.
+    pub fn clock_estimates(&self) -> Vec<ClockEstimate> {
+        self.clocks
+            .iter()
+            .zip(&self.cameras)
+            .enumerate()
+            .map(|(c, (e, cam))| {
+                let (offset_s, offset_std_s) = self.relative_offset(c);
+                ClockEstimate {
+                    name: cam.name.clone(),
+                    offset_s,
+                    offset_std_s,
+                    applied: self.applied.get(c).is_some_and(Option::is_some),
+                    matches: e.used(),
+                }
+            })
+            .collect()
+    }
+
+    /// Camera `c`'s offset estimate relative to the reference camera (the
+    /// first), with its std; `(0, 0)` for the reference itself.
+    fn relative_offset(&self, c: usize) -> (f64, f64) {
+        match (self.clocks.get(c), self.clocks.first()) {
+            (Some(e), Some(r)) if c > 0 => (
+                e.offset() - r.offset(),
+                (e.std().powi(2) + r.std().powi(2)).sqrt(),
+            ),
+            _ => (0.0, 0.0),
+        }
+    }
+
+    /// Applies every camera's relative offset that is confident (once
+    /// confident, it stays applied and follows the estimate).
+    fn update_applied(&mut self) {
+        self.applied.resize(self.clocks.len(), None);
+        for c in 0..self.clocks.len() {
+            let (offset, std) = self.relative_offset(c);
+            if c == 0 || self.applied[c].is_some() || std < self.params.offset_confident_std {
+                self.applied[c] = Some(offset);
+            }
         }
     }
 
@@ -203,6 +283,9 @@ impl Tracker {
     /// Processes one frame and returns the estimates of new and active
     /// tracks, sorted by id. Call it for every frame, even an empty one.
     pub fn step(&mut self, frame: &Frame) -> Vec<TrackEstimate> {
+        if !frame.times.is_empty() || !self.clocks.is_empty() {
+            return self.step_timed(frame);
+        }
         self.stats.frames += 1;
         self.frame = frame.number;
         self.predict();
@@ -216,6 +299,119 @@ impl Tracker {
         self.birth(frame.number, &views, &births);
         self.retire();
         self.estimates()
+    }
+
+    /// [`Tracker::step`] for cameras on their own clocks: the cameras of
+    /// the frame are taken in the order of their (corrected) times, and
+    /// before each the tracks are predicted from the time of the last one
+    /// to its time, so every update sees the tracks where they were when
+    /// its image was taken. A camera without a time takes the frame's
+    /// nominal `number / fps`. The estimates are the tracks predicted back
+    /// to the frame's earliest image (the time the frame opens), so that a
+    /// frame's output does not run ahead by the spread of its cameras.
+    fn step_timed(&mut self, frame: &Frame) -> Vec<TrackEstimate> {
+        self.stats.frames += 1;
+        self.frame = frame.number;
+        let views = self.candidates(frame);
+        let nominal = frame.number as f64 / self.params.fps;
+        let mut order: Vec<(f64, usize)> = views
+            .iter()
+            .enumerate()
+            .filter(|(_, v)| v.is_some())
+            .map(|(c, _)| {
+                let t = frame.time(c).unwrap_or(nominal);
+                (t + self.applied.get(c).copied().flatten().unwrap_or(0.0), c)
+            })
+            .collect();
+        // Stable: cameras with equal times stay in calibration order.
+        order.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut detected = vec![false; self.tracks.len()];
+        let mut births = Vec::new();
+        let mut pending = Vec::new();
+        let mut scratch = std::mem::take(&mut self.scratch);
+        scratch.resize_with(views.len(), AssocScratch::default);
+        for (k, &(t, c)) in order.iter().enumerate() {
+            self.predict_to(t, k == 0);
+            let Some(cands) = &views[c] else { continue };
+            let sigmas = self.box_sigma_points();
+            let assoc = self.associate(&sigmas, c, cands, &mut scratch[c]);
+            if !self.clocks.is_empty() {
+                self.observe_clock(c, cands, &assoc);
+            }
+            self.collect(c, cands, assoc, &mut pending, &mut detected, &mut births);
+            self.apply_updates(&pending, &scratch, true);
+            pending.clear();
+        }
+        self.scratch = scratch;
+        if !self.clocks.is_empty() {
+            self.update_applied();
+        }
+        if order.is_empty() {
+            self.stats.frames_all_cameras_off += 1;
+        }
+        self.mark_missed(&detected, !order.is_empty());
+        self.birth(frame.number, &views, &births);
+        self.retire();
+        match (order.first(), self.time) {
+            (Some(&(first, _)), Some(now)) if first != now => {
+                let back = self.motion.for_dt(first - now);
+                let mut tracks = self.tracks.clone();
+                for tr in &mut tracks {
+                    back.predict_kin(&mut tr.kin);
+                    for kp in &mut tr.keypoints {
+                        back.predict_keypoint(&mut kp.state);
+                    }
+                }
+                self.estimates_of(&tracks)
+            }
+            _ => self.estimates(),
+        }
+    }
+
+    /// Predicts every track from the tracker's time to `t` (the first call
+    /// only sets the time); `first` applies the once-a-frame floor contact
+    /// and body prior as [`Tracker::predict`] does.
+    fn predict_to(&mut self, t: f64, first: bool) {
+        let dt = self.time.map_or(0.0, |last| t - last);
+        self.time = Some(t);
+        for e in &mut self.clocks {
+            e.time_passes(dt);
+        }
+        let motion = self.motion.for_dt(dt);
+        for tr in &mut self.tracks {
+            if dt != 0.0 {
+                motion.predict_kin(&mut tr.kin);
+                for kp in &mut tr.keypoints {
+                    motion.predict_keypoint(&mut kp.state);
+                }
+            }
+            if first {
+                if self.params.floor_std > 0.0 {
+                    update_floor_contact(tr, self.params.floor_std, &self.kin_weights);
+                }
+                if let Some(sk) = &self.skeleton {
+                    apply_body_prior(tr, sk, &self.kp_init);
+                }
+            }
+        }
+    }
+
+    /// Feeds camera `c`'s matches of active tracks to its clock estimate:
+    /// the floor residual of each box against the track predicted to the
+    /// camera's time, with the track's floor velocity ([`crate::tracker::clock`]).
+    fn observe_clock(&mut self, c: usize, cands: &[Candidate], assoc: &Association) {
+        let applied = self.applied.get(c).copied().flatten().unwrap_or(0.0);
+        for m in &assoc.matches {
+            let t = &self.tracks[m.track];
+            if !t.is_active() {
+                continue;
+            }
+            let (p, v, cov) = (t.kin.centre(), t.kin.velocity(), &t.kin.cov);
+            let floor = cands[m.candidate].floor;
+            let var = cands[m.candidate].floor_std.powi(2)
+                + 0.5 * (cov[(CENTRE, CENTRE)] + cov[(CENTRE + 1, CENTRE + 1)]);
+            self.clocks[c].observe([v.x, v.y], [floor.x - p.x, floor.y - p.y], var, applied);
+        }
     }
 
     /// Associates every camera that is on and updates the matched tracks;
@@ -645,9 +841,14 @@ impl Tracker {
     /// those with enough triangulated joints ([`enough_joints`]), their
     /// joints as [`output_joints`] gives them; sorted by id.
     fn estimates(&self) -> Vec<TrackEstimate> {
+        self.estimates_of(&self.tracks)
+    }
+
+    /// [`Tracker::estimates`] of `tracks` (the pool, or a copy of it
+    /// predicted to another time).
+    fn estimates_of(&self, tracks: &[Track]) -> Vec<TrackEstimate> {
         let since = self.support_since();
-        let mut out: Vec<TrackEstimate> = self
-            .tracks
+        let mut out: Vec<TrackEstimate> = tracks
             .iter()
             .filter(|t| t.is_active())
             .filter_map(|t| {

@@ -9,6 +9,7 @@
 
 mod architecture;
 mod cli;
+mod clocks;
 mod docs;
 mod eval_fixtures;
 mod formats;

@@ -611,6 +611,20 @@ const TRACKER: &[Key] = &[
         doc: r##"| `true`: associate camera after camera, each against the state updated by the cameras before it. `false`: every camera against the prediction, as the method's independent per-camera assignments do. On CMC2 a wrong pick in one camera no longer drags the others along."##,
     },
     Key {
+        key: "estimate_offsets",
+        default: r##"false"##,
+        note: r##""##,
+        valid: r##""##,
+        doc: r##"Estimate each camera's clock offset online, relative to the first camera, from its matched boxes against the tracks' velocities (a box taken `dt` late sits `velocity * dt` ahead of the track), and add it to the camera's times once confident; reported as `clocks` in the `--json` summary. Turns on the time-ordered step (`docs/clocks.md`) even for input without times."##,
+    },
+    Key {
+        key: "offset_confident_std",
+        default: r##"0.01"##,
+        note: r##""##,
+        valid: r##"> 0"##,
+        doc: r##"An offset estimate is applied to its camera's times once its standard deviation (s) is below this (0.01 s: 1.5 cm at walking speed)."##,
+    },
+    Key {
         key: "birth_bandwidth",
         default: r##"0.4"##,
         note: r##""##,

@@ -364,12 +364,18 @@ impl<R: BufRead> JsonlStream<R> {
     }
 }
 
+/// Whether the camera lines carry `t`, and the first line that said so.
+type Timed = Option<(bool, usize)>;
+
+/// A camera's last `t` and its line.
+type LastTime = Option<(f64, usize)>;
+
 /// Checks camera `name`'s time `t` on line `line_no` of `source`: given on
 /// every camera line or on none (`timed`: whether the first line had one),
 /// finite, and later than the camera's `last`.
 fn check_time(
     source: &Path,
-    (timed, last): (&mut Option<(bool, usize)>, &mut Option<(f64, usize)>),
+    (timed, last): (&mut Timed, &mut LastTime),
     t: Option<f64>,
     name: &str,
     line_no: usize,
