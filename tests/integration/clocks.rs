@@ -224,3 +224,50 @@ fn clock_config_errors_name_the_key() {
     assert!(e.to_string().contains("clock[0].camera"), "{e}");
     let _ = std::fs::remove_dir_all(d);
 }
+
+#[test]
+fn convert_keeps_times_and_writes_those_of_clock() {
+    // Times in: the converted file has them as they were.
+    let d = write("convert", &scene(10, 0.1), false);
+    let path = d.join("config.toml");
+    let out = d.join("converted.jsonl");
+    let cfg = Config::load(&path).unwrap();
+    pipeline::convert(&cfg, &out).unwrap();
+    let times = |p: &Path| -> Vec<Option<f64>> {
+        std::fs::read_to_string(p)
+            .unwrap()
+            .lines()
+            .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["t"].as_f64())
+            .collect()
+    };
+    let given: Vec<f64> = times(&d.join("detections.jsonl"))
+        .into_iter()
+        .flatten()
+        .collect();
+    let kept: Vec<f64> = times(&out).into_iter().flatten().collect();
+    assert_eq!(kept, given);
+    // No times in, `[[clock]]`: frame n of sim2 at n / 25 + 0.05, the
+    // others at n / 25.
+    let d2 = write("convert-clock", &scene(10, 0.0), false);
+    let path = d2.join("config.toml");
+    let text = std::fs::read_to_string(&path).unwrap()
+        + "\n[[clock]]\ncamera = \"sim2\"\noffset_s = 0.05\n";
+    let cfg = Config::from_toml(&text, &path).unwrap();
+    let out = d2.join("converted.jsonl");
+    pipeline::convert(&cfg, &out).unwrap();
+    for line in std::fs::read_to_string(&out).unwrap().lines() {
+        let v: serde_json::Value = serde_json::from_str(line).unwrap();
+        let Some(camera) = v["camera"].as_str() else {
+            continue;
+        };
+        let n = v["frame"].as_f64().unwrap();
+        let expected = n / 25.0 + if camera == "sim2" { 0.05 } else { 0.0 };
+        assert!(
+            (v["t"].as_f64().unwrap() - expected).abs() < 1e-12,
+            "{line}"
+        );
+    }
+    for d in [d, d2] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
