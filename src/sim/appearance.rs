@@ -12,8 +12,8 @@ use super::rng::Rng;
 
 /// Stream numbers of the embedding draws (far from the scene's and the
 /// cameras' streams, which count from 0).
-const IDENTITY_STREAM: u64 = 1 << 40;
-const NOISE_STREAM: u64 = 1 << 41;
+const IDENTITY_STREAM: u64 = 1 << 42;
+const NOISE_STREAM: u64 = 1 << 43;
 
 /// The identity vectors of a scene.
 #[derive(Debug, Clone, Default)]

@@ -7,12 +7,17 @@
 //! assignment), [`update`] (box, then keypoints), [`birth`] (mean-shift on the
 //! floor, re-identification of lost tracks), and [`lifecycle`] (deletion of
 //! lost tracks, duplicate removal); [`health`] scores every camera from the
-//! residuals of its matches and sets aside a camera that went wrong. [`state`] names the state layout once;
+//! residuals of its matches and sets aside a camera that went wrong.
+//! Cameras on their own clocks are processed in the order of their times,
+//! and [`clock`] estimates their offsets; [`appearance`] turns
+//! re-identification embeddings into likelihood ratios. [`state`] names the
+//! state layout once;
 //! [`params`] holds every parameter of the method.
 
 pub mod appearance;
 pub mod associate;
 pub mod birth;
+pub mod clock;
 pub mod health;
 pub mod keypoints;
 pub mod lifecycle;
@@ -25,4 +30,4 @@ pub mod ukf;
 pub mod update;
 
 pub use params::TrackerParams;
-pub use step::{frame_loop_pool, Stats, Tracker};
+pub use step::{frame_loop_pool, ClockEstimate, Stats, Tracker};

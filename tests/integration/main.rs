@@ -10,6 +10,7 @@
 mod appearance;
 mod architecture;
 mod cli;
+mod clocks;
 mod docs;
 mod eval_fixtures;
 mod formats;

@@ -66,6 +66,11 @@ pub const SECTIONS: &[Section] = &[
         keys: CAMERA_OFF,
     },
     Section {
+        name: "clock",
+        with_valid: false,
+        keys: CLOCK,
+    },
+    Section {
         name: "tracker",
         with_valid: true,
         keys: TRACKER,
@@ -388,6 +393,30 @@ const AREA: &[Key] = &[
     },
 ];
 
+const CLOCK: &[Key] = &[
+    Key {
+        key: "camera",
+        default: r##""##,
+        note: r##"required"##,
+        valid: r##""##,
+        doc: r##"Camera name as in the calibration (unknown names and a second entry for a camera are errors). Cameras without an entry have offset 0 and `tracker.fps`."##,
+    },
+    Key {
+        key: "offset_s",
+        default: r##""##,
+        note: r##"`0`"##,
+        valid: r##""##,
+        doc: r##"Seconds added to the camera's times: its image of frame `n` was taken at `t + offset_s` when the input gives times (`"t"` in JSON Lines), else at `n / fps + offset_s`. Finite, within a day. See `docs/clocks.md`."##,
+    },
+    Key {
+        key: "fps",
+        default: r##""##,
+        note: r##"`tracker.fps`"##,
+        valid: r##""##,
+        doc: r##"The camera's frame rate, for input without times (> 0)."##,
+    },
+];
+
 const CAMERA_OFF: &[Key] = &[
     Key {
         key: "camera",
@@ -596,6 +625,20 @@ const TRACKER: &[Key] = &[
         doc: r##"| `true`: associate camera after camera, each against the state updated by the cameras before it. `false`: every camera against the prediction, as the method's independent per-camera assignments do. On CMC2 a wrong pick in one camera no longer drags the others along."##,
     },
     Key {
+        key: "estimate_offsets",
+        default: r##"false"##,
+        note: r##""##,
+        valid: r##""##,
+        doc: r##"Estimate each camera's clock offset online, relative to the first camera, from its matched boxes against the tracks' velocities (a box taken `dt` late sits `velocity * dt` ahead of the track), and add it to the camera's times once confident; reported as `clocks` in the `--json` summary. Turns on the time-ordered step (`docs/clocks.md`) even for input without times."##,
+    },
+    Key {
+        key: "offset_confident_std",
+        default: r##"0.01"##,
+        note: r##""##,
+        valid: r##"> 0"##,
+        doc: r##"An offset estimate is applied to its camera's times once its standard deviation (s) is below this (0.01 s: 1.5 cm at walking speed)."##,
+    },
+    Key {
         key: "birth_bandwidth",
         default: r##"0.4"##,
         note: r##""##,
@@ -791,6 +834,7 @@ mod tests {
         let text = match section {
             "" => "not_a_key = 1\n".to_string(),
             "camera_off" => "[[camera_off]]\nnot_a_key = 1\n".to_string(),
+            "clock" => "[[clock]]\nnot_a_key = 1\n".to_string(),
             s => format!("[{s}]\nnot_a_key = 1\n"),
         };
         // serde's own message: ours is cut to a sane length for users.
