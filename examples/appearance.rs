@@ -16,24 +16,22 @@
 //! several separabilities: six people who all leave for 8 s and come back,
 //! and a crowd of 15 with noisy boxes.
 
+mod common;
+
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
+use common::{load_sequence, root};
+
 use track::app::config::Config;
-use track::app::pipeline::{self, RunOptions};
+use track::app::pipeline;
 use track::eval::mot::{self, BoxRow, Distance};
-use track::sim::rng::Rng;
 use track::sim::{ring_cameras, simulate, SimConfig};
-use track::{Camera, Frame};
 
 type Res<T> = Result<T, Box<dyn std::error::Error>>;
 
 /// Seed of the shuffle.
 const SHUFFLE_SEED: u64 = 13;
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
 
 /// What the boxes carry.
 #[derive(Clone, Copy, PartialEq)]
@@ -70,35 +68,6 @@ fn config(seq: &str, input: Input) -> Res<Config> {
     Ok(cfg)
 }
 
-fn load(cfg: &Config) -> Res<(Vec<Camera>, Vec<Frame>)> {
-    let cameras = cfg.cameras.load(&cfg.source)?;
-    let format = track::app::source::detection_format(cfg)?;
-    let frames = track::io::open_detections(
-        format,
-        &cfg.detections.paths,
-        &cameras,
-        &track::app::source::read_options(cfg),
-    )?
-    .collect::<track::Result<Vec<Frame>>>()?;
-    Ok((cameras, frames))
-}
-
-/// Permutes the embeddings over all boxes of the sequence.
-fn shuffle(frames: &mut [Frame]) {
-    let mut all: Vec<Vec<f32>> = frames
-        .iter()
-        .flat_map(|f| f.views.iter().flatten().flatten())
-        .map(|d| d.embedding.clone())
-        .collect();
-    Rng::new(SHUFFLE_SEED).shuffle(&mut all);
-    let mut it = all.into_iter();
-    for f in frames {
-        for d in f.views.iter_mut().flatten().flatten() {
-            d.embedding = it.next().unwrap_or_default();
-        }
-    }
-}
-
 struct Outcome {
     rows: Vec<BoxRow>,
     started: usize,
@@ -108,26 +77,11 @@ struct Outcome {
 
 fn run(seq: &str, input: Input) -> Res<Outcome> {
     let cfg = config(seq, input)?;
-    let (cameras, mut frames) = load(&cfg)?;
+    let (cameras, mut frames) = load_sequence(&cfg)?;
     if input == Input::Shuffled {
-        shuffle(&mut frames);
+        track::sim::shuffle_embeddings(&mut frames, SHUFFLE_SEED);
     }
-    let mut rows = Vec::new();
-    let summary = pipeline::track_frames(
-        &cfg,
-        cameras,
-        frames.into_iter().map(Ok),
-        &cfg.source,
-        &RunOptions::default(),
-        |n, tracks| {
-            rows.extend(tracks.iter().map(|t| BoxRow {
-                frame: n,
-                id: t.id,
-                centre: t.centre,
-                half: t.half,
-            }))
-        },
-    )?;
+    let (rows, summary) = pipeline::track_rows(&cfg, cameras, frames)?;
     Ok(Outcome {
         rows,
         started: summary.stats.tracks_started,

@@ -18,8 +18,12 @@
 //! `OUT/<experiment>.md` (charts as `OUT/*.svg`). The real sequences are read
 //! from `../shared/data` beside the project, as the configs say.
 
+mod common;
+
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
+
+use common::{load_sequence, machine, root};
 use std::time::Instant;
 
 use track::app::config::{CameraOff, Config, KeypointSpec};
@@ -82,43 +86,11 @@ fn main() -> Res<()> {
     Ok(())
 }
 
-/// The project root (configs and `../shared` are found from it).
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-/// The CPU model, as `lscpu` prints it.
-fn machine() -> String {
-    std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|t| {
-            t.lines()
-                .find(|l| l.starts_with("model name"))
-                .and_then(|l| l.split(':').nth(1))
-                .map(|m| m.trim().to_string())
-        })
-        .unwrap_or_else(|| "unknown CPU".into())
-}
-
 /// A config from `configs/`, with its output files switched off.
 fn load_config(name: &str) -> Res<Config> {
     let mut cfg = Config::load(&root().join("configs").join(name))?;
     cfg.output = Default::default();
     Ok(cfg)
-}
-
-/// The cameras and every frame of a config's detection files.
-fn load_sequence(cfg: &Config) -> Res<(Vec<Camera>, Vec<Frame>)> {
-    let cameras = cfg.cameras.load(&cfg.source)?;
-    let format = track::app::source::detection_format(cfg)?;
-    let frames = track::io::open_detections(
-        format,
-        &cfg.detections.paths,
-        &cameras,
-        &track::app::source::read_options(cfg),
-    )?
-    .collect::<track::Result<Vec<Frame>>>()?;
-    Ok((cameras, frames))
 }
 
 /// Every frame's estimates of one tracker run.

@@ -26,9 +26,13 @@
 //! Runs are independent, so `--threads N` runs N at a time (default 1: the
 //! machine is shared).
 
+mod common;
+
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::PathBuf;
+
+use common::{load_sequence, machine, root};
 use std::time::Instant;
 
 use rayon::prelude::*;
@@ -534,24 +538,6 @@ fn main() -> Res<()> {
     Ok(())
 }
 
-/// The project root (configs and `../shared` are found from it).
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-/// The CPU model, as `/proc/cpuinfo` names it.
-fn machine() -> String {
-    std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|t| {
-            t.lines()
-                .find(|l| l.starts_with("model name"))
-                .and_then(|l| l.split(':').nth(1))
-                .map(|m| m.trim().to_string())
-        })
-        .unwrap_or_else(|| "unknown CPU".into())
-}
-
 /// The four cases, loaded once.
 fn load_cases() -> Res<Vec<Case>> {
     let shared = root().join("../shared/data/cmc");
@@ -585,20 +571,6 @@ fn load_cases() -> Res<Vec<Case>> {
         }
     }
     Ok(cases)
-}
-
-/// The cameras and every frame of a config's detection files.
-fn load_sequence(cfg: &Config) -> Res<(Vec<Camera>, Vec<Frame>)> {
-    let cameras = cfg.cameras.load(&cfg.source)?;
-    let format = track::app::source::detection_format(cfg)?;
-    let frames = track::io::open_detections(
-        format,
-        &cfg.detections.paths,
-        &cameras,
-        &track::app::source::read_options(cfg),
-    )?
-    .collect::<track::Result<Vec<Frame>>>()?;
-    Ok((cameras, frames))
 }
 
 /// Tracks `case` with `params` and scores it.

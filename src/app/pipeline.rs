@@ -91,6 +91,33 @@ pub fn track_frames(
     pool.install(|| track_frames_here(cfg, cameras, frames, input, opts, each))
 }
 
+/// Tracks the in-memory `frames` with `cfg` through the batch loop and
+/// returns every estimate as an evaluation row, with the run's summary: for
+/// experiments and tests that score a run without files.
+pub fn track_rows(
+    cfg: &Config,
+    cameras: Vec<Camera>,
+    frames: Vec<Frame>,
+) -> Result<(Vec<crate::eval::mot::BoxRow>, RunSummary)> {
+    let mut rows = Vec::new();
+    let summary = track_frames(
+        cfg,
+        cameras,
+        frames.into_iter().map(Ok),
+        &cfg.source,
+        &RunOptions::default(),
+        |n, tracks| {
+            rows.extend(tracks.iter().map(|t| crate::eval::mot::BoxRow {
+                frame: n,
+                id: t.id,
+                centre: t.centre,
+                half: t.half,
+            }))
+        },
+    )?;
+    Ok((rows, summary))
+}
+
 /// [`track_frames`] on the calling thread.
 fn track_frames_here(
     cfg: &Config,

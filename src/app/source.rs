@@ -266,6 +266,18 @@ pub fn apply_camera_off(frame: &mut Frame, schedule: &[(usize, i64, i64)]) {
     }
 }
 
+/// The cameras and every frame of `cfg`'s detection files, read whole and
+/// as they are (not yet prepared: see [`prepare`]); for experiments that
+/// run one sequence many times.
+pub fn load_sequence(cfg: &Config) -> Result<(Vec<Camera>, Vec<Frame>)> {
+    let cameras = cfg.cameras.load(&cfg.source)?;
+    let format = detection_format(cfg)?;
+    let frames =
+        crate::io::open_detections(format, &cfg.detections.paths, &cameras, &read_options(cfg))?
+            .collect::<Result<Vec<Frame>>>()?;
+    Ok((cameras, frames))
+}
+
 /// The cameras of `cfg`: its calibration file if it names one, else (with
 /// `[simulation]`) the simulator's ring.
 pub fn cameras(cfg: &Config) -> Result<Vec<Camera>> {

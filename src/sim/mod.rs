@@ -505,6 +505,25 @@ impl Iterator for Simulation {
 
 impl ExactSizeIterator for Simulation {}
 
+/// Permutes the embeddings over all detections of `frames` (seeded): what
+/// embeddings that carry no information look like, with the detector's own
+/// distribution of vectors.
+pub fn shuffle_embeddings(frames: &mut [Frame], seed: u64) {
+    let mut all: Vec<Vec<f32>> = frames
+        .iter()
+        .flat_map(|f| f.views.iter().flatten().flatten())
+        .map(|d| d.embedding.clone())
+        .collect();
+    Rng::new(seed).shuffle(&mut all);
+    let mut it = all.into_iter();
+    for d in frames
+        .iter_mut()
+        .flat_map(|f| f.views.iter_mut().flatten().flatten())
+    {
+        d.embedding = it.next().unwrap_or_default();
+    }
+}
+
 /// `n` cameras on a ring around the area `[0, area_x] x [0, area_y]`, 3-6 m
 /// up, 1920x1080, each looking at the area centre with a focal length that
 /// fits the whole area (up to 2 m above the floor) in its image.

@@ -3,9 +3,8 @@
 //! sequences with FairMOT's embeddings at the level of geometry alone.
 
 use track::app::config::Config;
-use track::app::pipeline::{self, RunOptions};
+use track::app::pipeline;
 use track::eval::mot::{self, BoxRow, Distance};
-use track::sim::rng::Rng;
 use track::sim::{ring_cameras, simulate, SimConfig, SimFrame};
 use track::{Frame, Tracker, TrackerParams};
 
@@ -144,50 +143,15 @@ fn with_embeddings(seq: &str, test: &str) -> Option<Config> {
 /// Runs `cfg`'s sequence, its embeddings shuffled between all boxes when
 /// `shuffle`; scored against the ground truth.
 fn run_recorded(cfg: &Config, seq: &str, shuffle: bool) -> mot::MotScores {
-    let cameras = cfg.cameras.load(&cfg.source).unwrap();
-    let format = track::app::source::detection_format(cfg).unwrap();
-    let mut frames: Vec<Frame> = track::io::open_detections(
-        format,
-        &cfg.detections.paths,
-        &cameras,
-        &track::app::source::read_options(cfg),
-    )
-    .unwrap()
-    .collect::<track::Result<_>>()
-    .unwrap();
+    let (cameras, mut frames) = track::app::source::load_sequence(cfg).unwrap();
     if shuffle {
-        let mut all: Vec<Vec<f32>> = frames
+        assert!(frames
             .iter()
             .flat_map(|f| f.views.iter().flatten().flatten())
-            .map(|d| d.embedding.clone())
-            .collect();
-        assert!(all.iter().all(|e| e.len() == 128));
-        Rng::new(13).shuffle(&mut all);
-        let mut it = all.into_iter();
-        for d in frames
-            .iter_mut()
-            .flat_map(|f| f.views.iter_mut().flatten().flatten())
-        {
-            d.embedding = it.next().unwrap();
-        }
+            .all(|d| d.embedding.len() == 128));
+        track::sim::shuffle_embeddings(&mut frames, 13);
     }
-    let mut rows = Vec::new();
-    pipeline::track_frames(
-        cfg,
-        cameras,
-        frames.into_iter().map(Ok),
-        &cfg.source,
-        &RunOptions::default(),
-        |n, tracks| {
-            rows.extend(tracks.iter().map(|t| BoxRow {
-                frame: n,
-                id: t.id,
-                centre: t.centre,
-                half: t.half,
-            }))
-        },
-    )
-    .unwrap();
+    let (rows, _) = pipeline::track_rows(cfg, cameras, frames).unwrap();
     let gt = mot::read_boxes(&paths::root().join(format!("../shared/data/cmc/{seq}/gt_world.txt")))
         .unwrap();
     score(&gt, &rows)
