@@ -404,14 +404,18 @@ impl Health {
         }
     }
 
-    /// Whether camera `c`'s boxes may update tracks and start new ones.
+    /// Whether camera `c`'s boxes may update tracks and start new ones. A
+    /// `lagging` camera stays in use: its boxes are of the right people,
+    /// only late, and setting it aside cost more than its lag (cameras on
+    /// clocks 0-700 ms apart, times removed: MOTA 80.50 with the two
+    /// lagging cameras set aside, 96.28 with them kept).
     #[inline]
     pub fn usable(&self, c: usize) -> bool {
         !self.params.protect
-            || self
-                .cameras
-                .get(c)
-                .is_none_or(|s| s.status.is_none_or(|st| st == CameraStatus::Ok))
+            || self.cameras.get(c).is_none_or(|s| {
+                s.status
+                    .is_none_or(|st| matches!(st, CameraStatus::Ok | CameraStatus::Lagging))
+            })
     }
 
     /// Cameras whose state changed in the last frame.

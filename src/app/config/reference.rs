@@ -818,7 +818,7 @@ const TRACKER: &[Key] = &[
         default: r##"true"##,
         note: r##""##,
         valid: r##""##,
-        doc: r##"| Ignore the boxes of a camera that is not `ok` (it is still scored, and returns when it recovers); `false` only reports."##,
+        doc: r##"| Ignore the boxes of a camera that is `drifted`, `frozen` or `dead` (it is still scored, and returns when it recovers); a `lagging` camera stays in use (its boxes are of the right people, only late: setting two lagging cameras aside cost 16 MOTA points in the 0-700 ms clocks scene); `false` only reports."##,
     },
 ];
 
