@@ -24,6 +24,7 @@ use std::path::PathBuf;
 use common::{load_sequence, root};
 
 use track::app::config::Config;
+use track::app::demo::truth_row;
 use track::app::pipeline;
 use track::eval::mot::{self, BoxRow, Distance};
 use track::sim::{ring_cameras, simulate, SimConfig};
@@ -175,18 +176,13 @@ fn simulated() -> Res<String> {
             let (mut gt, mut est) = (Vec::new(), Vec::new());
             for f in simulate(&cameras, &cfg) {
                 let n = f.frame.number;
-                gt.extend(f.truth.iter().map(|t| BoxRow {
-                    frame: n,
-                    id: t.id,
-                    centre: t.centre,
-                    half: t.half,
-                }));
-                est.extend(tracker.step(&f.frame).iter().map(|t| BoxRow {
-                    frame: n,
-                    id: t.id,
-                    centre: t.centre,
-                    half: t.half,
-                }));
+                gt.extend(f.truth.iter().map(|t| truth_row(n, t)));
+                est.extend(
+                    tracker
+                        .step(&f.frame)
+                        .iter()
+                        .map(|t| BoxRow::of_estimate(n, t)),
+                );
             }
             let d = Distance::Giou;
             let sc = mot::evaluate(&gt, &est, d, d.default_threshold());

@@ -27,6 +27,7 @@ use common::{load_sequence, machine, root};
 use std::time::Instant;
 
 use track::app::config::{CameraOff, Config, KeypointSpec};
+use track::app::demo::truth_row;
 use track::app::pipeline::{self, RunOptions};
 use track::eval::mot::{self, BoxRow, Distance};
 use track::eval::pose::{self, JointSet, PoseRow};
@@ -113,14 +114,7 @@ fn track(cfg: &Config, cameras: &[Camera], frames: Vec<Frame>) -> Res<Estimates>
 
 fn boxes(est: &Estimates) -> Vec<BoxRow> {
     est.iter()
-        .flat_map(|(n, tracks)| {
-            tracks.iter().map(move |t| BoxRow {
-                frame: *n,
-                id: t.id,
-                centre: t.centre,
-                half: t.half,
-            })
-        })
+        .flat_map(|(n, tracks)| tracks.iter().map(move |t| BoxRow::of_estimate(*n, t)))
         .collect()
 }
 
@@ -359,14 +353,7 @@ fn miss_sim() -> Res<String> {
     }
     let gt: Vec<BoxRow> = truth
         .iter()
-        .flat_map(|(n, people)| {
-            people.iter().map(move |t| BoxRow {
-                frame: *n,
-                id: t.id,
-                centre: t.centre,
-                half: t.half,
-            })
-        })
+        .flat_map(|(n, people)| people.iter().map(move |t| truth_row(*n, t)))
         .collect();
     // The frames are generated here, so the tracker runs them as file
     // input: the simulation section goes, the keypoint convention stays.

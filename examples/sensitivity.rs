@@ -587,14 +587,7 @@ fn run(case: &Case, params: &TrackerParams) -> Res<Score> {
             shared_pool: true,
             ..RunOptions::default()
         },
-        |n, tracks| {
-            est.extend(tracks.iter().map(|t| BoxRow {
-                frame: n,
-                id: t.id,
-                centre: t.centre,
-                half: t.half,
-            }))
-        },
+        |n, tracks| est.extend(tracks.iter().map(|t| BoxRow::of_estimate(n, t))),
     )?;
     let s = mot::evaluate(
         &case.gt,

@@ -41,7 +41,8 @@ pub struct DemoSummary {
     pub scores: MotScores,
 }
 
-fn truth_row(frame: i64, t: &Truth) -> BoxRow {
+/// The ground-truth box of a simulated person at `frame`.
+pub fn truth_row(frame: i64, t: &Truth) -> BoxRow {
     BoxRow {
         frame,
         id: t.id,
@@ -65,12 +66,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<DemoSummary> {
     });
     let cfg = &*source::tracked_config(cfg);
     let run = pipeline::track_frames(cfg, cams.clone(), frames, &cfg.source, opts, |n, tracks| {
-        est.extend(tracks.iter().map(|e| BoxRow {
-            frame: n,
-            id: e.id,
-            centre: e.centre,
-            half: e.half,
-        }));
+        est.extend(tracks.iter().map(|e| BoxRow::of_estimate(n, e)));
     })?;
     let distance = Distance::Giou;
     let threshold = distance.default_threshold();

@@ -107,12 +107,11 @@ pub fn track_rows(
         &cfg.source,
         &RunOptions::default(),
         |n, tracks| {
-            rows.extend(tracks.iter().map(|t| crate::eval::mot::BoxRow {
-                frame: n,
-                id: t.id,
-                centre: t.centre,
-                half: t.half,
-            }))
+            rows.extend(
+                tracks
+                    .iter()
+                    .map(|t| crate::eval::mot::BoxRow::of_estimate(n, t)),
+            )
         },
     )?;
     Ok((rows, summary))

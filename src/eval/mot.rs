@@ -44,6 +44,18 @@ pub struct BoxRow {
     pub half: [f64; 3],
 }
 
+impl BoxRow {
+    /// The box of a tracker estimate at `frame`.
+    pub fn of_estimate(frame: i64, e: &crate::model::frame::TrackEstimate) -> BoxRow {
+        BoxRow {
+            frame,
+            id: e.id,
+            centre: e.centre,
+            half: e.half,
+        }
+    }
+}
+
 /// Column names of our tracks CSV, in order.
 const TRACKS_HEADER: [&str; 8] = ["frame", "id", "x", "y", "z", "half_x", "half_y", "half_z"];
 

@@ -867,12 +867,6 @@ impl Tracker {
             let centre = Vector2::new(kin.mean[CENTRE], kin.mean[CENTRE + 1]);
             // A person appearing where a track was recently lost is that
             // person again: re-identify instead of starting a new identity.
-            let mut appearance = Appearance::default();
-            for p in &chosen {
-                if let Some(k) = views[p.camera].as_ref().map(|v| &v[p.candidate]) {
-                    appearance.update(p.camera, &k.det.embedding, k.appearance_scale);
-                }
-            }
             if let Some(lost) = self.lost_near(centre) {
                 let t = &mut self.tracks[lost];
                 t.kin = kin;
@@ -882,14 +876,16 @@ impl Tracker {
                 self.stats.tracks_reidentified += 1;
                 continue;
             }
-            let (id, old, born) = match self.recognised(centre, &chosen, views) {
+            let (id, mut appearance, born) = match self.recognised(centre, &chosen, views) {
                 Some(Recognised::Lost(i)) => {
                     // The lost track's record goes; the person goes on under
                     // its identity from the new state.
+                    self.stats.tracks_reidentified_by_appearance += 1;
                     let t = self.tracks.swap_remove(i);
                     (t.id, t.appearance, t.born)
                 }
                 Some(Recognised::Departed(i)) => {
+                    self.stats.tracks_reidentified_by_appearance += 1;
                     let d = self.archive.swap_remove(i);
                     (d.id, d.appearance, d.born)
                 }
@@ -899,13 +895,9 @@ impl Tracker {
                     (self.next_id - 1, Appearance::default(), frame)
                 }
             };
-            if !old.is_empty() {
-                self.stats.tracks_reidentified_by_appearance += 1;
-                appearance = old;
-                for p in &chosen {
-                    if let Some(k) = views[p.camera].as_ref().map(|v| &v[p.candidate]) {
-                        appearance.update(p.camera, &k.det.embedding, k.appearance_scale);
-                    }
+            for p in &chosen {
+                if let Some(k) = views[p.camera].as_ref().map(|v| &v[p.candidate]) {
+                    appearance.update(p.camera, &k.det.embedding, k.appearance_scale);
                 }
             }
             self.tracks.push(Track {

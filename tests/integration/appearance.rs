@@ -3,6 +3,7 @@
 //! sequences with FairMOT's embeddings at the level of geometry alone.
 
 use track::app::config::Config;
+use track::app::demo::truth_row;
 use track::app::pipeline;
 use track::eval::mot::{self, BoxRow, Distance};
 use track::sim::{ring_cameras, simulate, SimConfig, SimFrame};
@@ -31,14 +32,13 @@ fn track_scene(frames: &[SimFrame]) -> (Vec<BoxRow>, track::tracker::Stats) {
     let mut tracker = Tracker::new(&params, 0.5, ring_cameras(4, 6.0, 6.0), None);
     let mut rows = Vec::new();
     for f in frames {
-        for t in tracker.step(&f.frame) {
-            rows.push(BoxRow {
-                frame: f.frame.number,
-                id: t.id,
-                centre: t.centre,
-                half: t.half,
-            });
-        }
+        let n = f.frame.number;
+        rows.extend(
+            tracker
+                .step(&f.frame)
+                .iter()
+                .map(|t| BoxRow::of_estimate(n, t)),
+        );
     }
     (rows, tracker.stats().clone())
 }
@@ -46,14 +46,7 @@ fn track_scene(frames: &[SimFrame]) -> (Vec<BoxRow>, track::tracker::Stats) {
 fn truth(frames: &[SimFrame]) -> Vec<BoxRow> {
     frames
         .iter()
-        .flat_map(|f| {
-            f.truth.iter().map(|t| BoxRow {
-                frame: f.frame.number,
-                id: t.id,
-                centre: t.centre,
-                half: t.half,
-            })
-        })
+        .flat_map(|f| f.truth.iter().map(|t| truth_row(f.frame.number, t)))
         .collect()
 }
 
