@@ -7,12 +7,13 @@ use crate::app::progress::{known_length, Progress};
 use crate::app::source;
 use crate::error::{Error, Result};
 use crate::io;
-use crate::io::files::OutputKind;
+use crate::io::files::{AtomicFile, OutputKind};
 use crate::model::camera::Camera;
 use crate::model::frame::{Frame, TrackEstimate};
 use crate::tracker::health::CameraHealth;
 use crate::tracker::Stats;
 use std::collections::BTreeSet;
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -137,13 +138,19 @@ fn track_frames_here(
         cfg.output.poses.as_deref(),
         cfg.output.track_columns(),
     )?;
-    let mut tracker = cfg.tracker(cameras);
+    let mut tracker = cfg.tracker(cameras).with_trace(cfg.output.trace.is_some());
     let mut health = Health {
         csv: cfg
             .output
             .health
             .as_deref()
             .map(HealthCsvWriter::create)
+            .transpose()?,
+        trace: cfg
+            .output
+            .trace
+            .as_deref()
+            .map(|p| Ok::<_, Error>((AtomicFile::create(p)?, p.to_path_buf())))
             .transpose()?,
         warnings: opts.health_warnings,
         input,
@@ -245,6 +252,9 @@ fn track_frames_here(
     if let Some(w) = health.csv {
         w.finish()?;
     }
+    if let Some((w, _)) = health.trace {
+        w.commit()?;
+    }
     let secs = busy.as_secs_f64();
     Ok(RunSummary {
         frames: stats.frames,
@@ -274,10 +284,13 @@ pub const MAX_GAP_STEPS: usize = 10_000_000;
 /// The rows and ids one step wrote.
 type Written = (usize, Vec<u64>);
 
-/// Where the cameras' health goes, frame by frame.
+/// Where the cameras' health and the tracker's decisions go, frame by
+/// frame.
 struct Health<'a> {
     /// `[output] health`.
     csv: Option<HealthCsvWriter>,
+    /// `[output] trace`, and its path for errors.
+    trace: Option<(AtomicFile, PathBuf)>,
     /// One stderr line per change of state.
     warnings: bool,
     /// The input, to name it in the warnings.
@@ -285,8 +298,15 @@ struct Health<'a> {
 }
 
 impl Health<'_> {
-    /// The health of the frame just stepped.
-    fn frame(&mut self, frame: i64, tracker: &crate::tracker::Tracker) -> Result<()> {
+    /// The health and decisions of the frame just stepped.
+    fn frame(&mut self, frame: i64, tracker: &mut crate::tracker::Tracker) -> Result<()> {
+        if let Some((out, path)) = self.trace.as_mut() {
+            for event in tracker.take_trace() {
+                let line = serde_json::to_string(&event)
+                    .map_err(|e| Error::Internal(format!("trace event: {e}")))?;
+                writeln!(out, "{line}").map_err(|e| Error::io(path.as_path(), e))?;
+            }
+        }
         if self.warnings {
             for &c in tracker.health_changed() {
                 let name = &tracker.cameras()[c].name;

@@ -76,6 +76,9 @@ pub fn check_outputs(cfg: &Config, extra: &[(&str, &Path, OutputKind)]) -> Resul
         };
         outs.push(("poses", p, kind));
     }
+    if let Some(t) = &cfg.output.trace {
+        outs.push(("trace", t, OutputKind::File));
+    }
     if let Some(h) = &cfg.output.health {
         outs.push(("health", h, OutputKind::File));
     }

@@ -87,6 +87,12 @@ pub struct RunArgs {
     /// Override the poses output file of the config (one config only).
     #[arg(long, value_name = "FILE")]
     pub poses: Option<PathBuf>,
+    /// Write the tracker's decisions to FILE as JSON Lines (`[output]
+    /// trace`; one config only): per frame, camera and track the gates,
+    /// costs and pick, and every birth and death. Read it with `grep` or
+    /// `jq` when identities are lost.
+    #[arg(long, value_name = "FILE")]
+    pub trace: Option<PathBuf>,
 }
 
 /// Distance of the MOT evaluation.
@@ -118,6 +124,11 @@ pub struct EvalArgs {
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
+    /// Also write every identity switch, fragmentation, false positive and
+    /// miss to FILE as CSV (`frame,event,gt_id,track_id,previous_track_id`):
+    /// where a run loses people, frame by frame.
+    #[arg(long, value_name = "FILE")]
+    pub events: Option<PathBuf>,
     /// No warnings on stderr (e.g. about frames that barely overlap).
     #[arg(short, long)]
     pub quiet: bool,

@@ -40,6 +40,9 @@ pub fn run(args: &RunArgs) -> i32 {
                 if let Some(p) = &args.poses {
                     cfg.output.poses = Some(p.clone());
                 }
+                if let Some(t) = &args.trace {
+                    cfg.output.trace = Some(t.clone());
+                }
             });
             report_sequence(one, &outcome, args, false);
             many::exit_code(&[outcome])
@@ -51,7 +54,11 @@ pub fn run(args: &RunArgs) -> i32 {
 /// Several sequences across the cores: a line per sequence as it finishes,
 /// then a total on stderr.
 fn run_several(args: &RunArgs, paths: &[PathBuf]) -> i32 {
-    for (flag, given) in [("--tracks", &args.tracks), ("--poses", &args.poses)] {
+    for (flag, given) in [
+        ("--tracks", &args.tracks),
+        ("--poses", &args.poses),
+        ("--trace", &args.trace),
+    ] {
         if given.is_some() {
             eprintln!(
                 "error: {flag} names one file, but {} configs were given: set [output] in each config instead",
@@ -392,6 +399,12 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
             "the ground truth has no rows: there is nothing to score against",
         ));
     }
+    if let Some(events) = &args.events {
+        track::io::files::check_outputs(
+            &[("--gt", &args.gt), ("--tracks", &args.tracks)],
+            &[("--events", events, track::io::files::OutputKind::File)],
+        )?;
+    }
     let est = mot::read_boxes(&args.tracks)?;
     if let Some(warning) = mot::overlap_warning(&gt, &est) {
         if !args.quiet {
@@ -399,6 +412,9 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         }
     }
     let scores = mot::evaluate(&gt, &est, distance, threshold);
+    if let Some(path) = &args.events {
+        mot::write_events(path, &mot::events(&gt, &est, distance, threshold))?;
+    }
     if args.json {
         print_out(&json(&mot::MotReport {
             distance,

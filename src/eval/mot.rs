@@ -433,6 +433,89 @@ pub fn evaluate(gt: &[BoxRow], est: &[BoxRow], distance: Distance, threshold: f6
     }
 }
 
+/// What happened to one ground-truth object or one estimate in one frame,
+/// as CLEAR MOT counted it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EventKind {
+    /// The object was matched to another track than the last one it had.
+    Switch,
+    /// The object was matched again after frames of being missed.
+    Fragmentation,
+    /// An estimate that matched no object.
+    FalsePositive,
+    /// An object that no estimate matched.
+    Miss,
+}
+
+impl EventKind {
+    /// The name used in the events file.
+    pub fn name(self) -> &'static str {
+        match self {
+            EventKind::Switch => "switch",
+            EventKind::Fragmentation => "fragmentation",
+            EventKind::FalsePositive => "false_positive",
+            EventKind::Miss => "miss",
+        }
+    }
+}
+
+/// One counted error of CLEAR MOT, with who it concerns.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MotEvent {
+    /// Frame number.
+    pub frame: i64,
+    /// What was counted.
+    pub kind: EventKind,
+    /// The ground-truth id (`None` for a false positive).
+    pub gt_id: Option<u64>,
+    /// The track id it was matched to (switch, fragmentation) or the false
+    /// positive's; `None` for a miss.
+    pub track_id: Option<u64>,
+    /// For a switch the track it had before; for a fragmentation the track
+    /// it had before the gap.
+    pub previous_track_id: Option<u64>,
+}
+
+/// Every identity switch, fragmentation, false positive and miss of
+/// [`evaluate`]'s CLEAR MOT (the same counts: as many switches as `ids`,
+/// misses as `fn_`, ...), in frame order.
+pub fn events(gt: &[BoxRow], est: &[BoxRow], distance: Distance, threshold: f64) -> Vec<MotEvent> {
+    let seq = Sequence::new(gt, est);
+    let mut acc = Accumulator {
+        events: Some(Vec::new()),
+        ..Accumulator::default()
+    };
+    for k in 0..seq.frames.len() {
+        acc.frame = seq.frames[k];
+        acc.update(k, &seq.gt[k], &seq.est[k], distance, threshold);
+    }
+    acc.events.unwrap_or_default()
+}
+
+/// Writes `events` as CSV (`frame,event,gt_id,track_id,previous_track_id`,
+/// empty cells where an id does not apply), atomically.
+pub fn write_events(path: &Path, events: &[MotEvent]) -> Result<()> {
+    use std::io::Write;
+    let mut out = crate::io::files::AtomicFile::create(path)?;
+    let cell = |v: Option<u64>| v.map_or(String::new(), |v| v.to_string());
+    writeln!(out, "frame,event,gt_id,track_id,previous_track_id")
+        .map_err(|e| Error::io(path, e))?;
+    for e in events {
+        writeln!(
+            out,
+            "{},{},{},{},{}",
+            e.frame,
+            e.kind.name(),
+            cell(e.gt_id),
+            cell(e.track_id),
+            cell(e.previous_track_id)
+        )
+        .map_err(|e| Error::io(path, e))?;
+    }
+    out.commit()
+}
+
 /// [`MotScores`] with the protocol that produced them, for `track eval --json`.
 #[derive(Debug, Clone, Serialize)]
 pub struct MotReport<'a> {
@@ -564,6 +647,8 @@ struct GtTrack {
     matched: usize,
     /// Missed since its last match: a fragmentation if it is matched again.
     in_gap: bool,
+    /// The track it had when the gap began.
+    before_gap: Option<u64>,
 }
 
 /// Replays py-motmetrics 1.4.0 `MOTAccumulator.update` over the frames: every
@@ -589,6 +674,10 @@ struct Accumulator {
     dist: Vec<f64>,
     gt_done: Vec<bool>,
     est_done: Vec<bool>,
+    /// With `Some`, every counted error is recorded here too.
+    events: Option<Vec<MotEvent>>,
+    /// Frame number of the current update (for the events).
+    frame: i64,
 }
 
 impl Accumulator {
@@ -604,11 +693,52 @@ impl Accumulator {
         }
         self.counts.misses += self.gt_done.iter().filter(|done| !**done).count();
         self.counts.false_positives += self.est_done.iter().filter(|done| !**done).count();
+        if self.events.is_some() {
+            self.record_unmatched(gts, ests);
+        }
         self.count_track_states(gts);
+    }
+
+    /// Records the frame's misses and false positives.
+    fn record_unmatched(&mut self, gts: &[&BoxRow], ests: &[&BoxRow]) {
+        let frame = self.frame;
+        let Some(events) = self.events.as_mut() else {
+            return;
+        };
+        let missed = gts.iter().zip(&self.gt_done).filter(|(_, d)| !**d);
+        events.extend(missed.map(|(g, _)| MotEvent {
+            frame,
+            kind: EventKind::Miss,
+            gt_id: Some(g.id),
+            track_id: None,
+            previous_track_id: None,
+        }));
+        let spurious = ests.iter().zip(&self.est_done).filter(|(_, d)| !**d);
+        events.extend(spurious.map(|(e, _)| MotEvent {
+            frame,
+            kind: EventKind::FalsePositive,
+            gt_id: None,
+            track_id: Some(e.id),
+            previous_track_id: None,
+        }));
+    }
+
+    /// Records an event of gt `o`, when recording.
+    fn record(&mut self, kind: EventKind, o: u64, track: Option<u64>, previous: Option<u64>) {
+        if let Some(events) = self.events.as_mut() {
+            events.push(MotEvent {
+                frame: self.frame,
+                kind,
+                gt_id: Some(o),
+                track_id: track,
+                previous_track_id: previous,
+            });
+        }
     }
 
     /// MT / PT / ML and fragmentation bookkeeping, once the frame is matched.
     fn count_track_states(&mut self, gts: &[&BoxRow]) {
+        let mut fragments = Vec::new();
         for (g, &done) in gts.iter().zip(&self.gt_done) {
             let t = self.counts.gt_tracks.entry(g.id).or_default();
             t.present += 1;
@@ -616,11 +746,17 @@ impl Accumulator {
                 if t.in_gap {
                     self.counts.fragmentations += 1;
                     t.in_gap = false;
+                    fragments.push((g.id, t.before_gap));
                 }
                 t.matched += 1;
-            } else if t.matched > 0 {
+            } else if t.matched > 0 && !t.in_gap {
                 t.in_gap = true;
+                t.before_gap = self.last_hyp.get(&g.id).copied();
             }
+        }
+        for (o, before) in fragments {
+            let now = self.last_hyp.get(&o).copied();
+            self.record(EventKind::Fragmentation, o, now, before);
         }
     }
 
@@ -676,8 +812,9 @@ impl Accumulator {
         for (i, j) in assignment.into_iter().enumerate() {
             let Some(j) = j else { continue };
             let (o, h) = (gts[i].id, ests[j].id);
-            if self.last_hyp.get(&o).is_some_and(|&prev| prev != h) {
+            if let Some(prev) = self.last_hyp.get(&o).copied().filter(|&prev| prev != h) {
                 self.counts.switches += 1;
+                self.record(EventKind::Switch, o, Some(h), Some(prev));
             }
             self.matched(k, o, h, i, j, self.dist[i * m + j]);
         }
@@ -973,6 +1110,53 @@ mod tests {
         assert_eq!(s.idf1, 100.0);
         assert_eq!(s.ospa2, 0.0);
         assert_eq!((s.frames, s.gt_ids, s.est_ids), (5, 2, 2));
+    }
+
+    #[test]
+    fn events_name_every_counted_error() {
+        // gt 1: est 10, a missed frame, est 11 (fragmentation and switch);
+        // gt 2 missed in frame 1; est 12 a false positive in frame 2.
+        let gt = vec![
+            row(1, 1, 0.0, 0.0),
+            row(1, 2, 5.0, 0.0),
+            row(2, 1, 0.0, 0.0),
+            row(3, 1, 0.0, 0.0),
+        ];
+        let est = vec![
+            row(1, 10, 0.0, 0.0),
+            row(2, 12, 9.0, 0.0),
+            row(3, 11, 0.0, 0.0),
+        ];
+        let s = evaluate(&gt, &est, Distance::Ground, 1.0);
+        let ev = events(&gt, &est, Distance::Ground, 1.0);
+        let count = |k: EventKind| ev.iter().filter(|e| e.kind == k).count();
+        assert_eq!(count(EventKind::Switch), s.ids);
+        assert_eq!(count(EventKind::Fragmentation), s.frag);
+        assert_eq!(count(EventKind::Miss), s.fn_);
+        assert_eq!(count(EventKind::FalsePositive), s.fp);
+        let e = |frame, kind, gt_id, track_id, previous_track_id| MotEvent {
+            frame,
+            kind,
+            gt_id,
+            track_id,
+            previous_track_id,
+        };
+        assert_eq!(
+            ev,
+            vec![
+                e(1, EventKind::Miss, Some(2), None, None),
+                e(2, EventKind::Miss, Some(1), None, None),
+                e(2, EventKind::FalsePositive, None, Some(12), None),
+                e(3, EventKind::Switch, Some(1), Some(11), Some(10)),
+                e(3, EventKind::Fragmentation, Some(1), Some(11), Some(10)),
+            ]
+        );
+        let path = crate::io::files::testutil::temp_dir("events").join("events.csv");
+        write_events(&path, &ev).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert_eq!(text.lines().count(), 6);
+        assert_eq!(text.lines().nth(4), Some("3,switch,1,11,10"));
+        assert_eq!(text.lines().nth(1), Some("1,miss,2,,"));
     }
 
     #[test]

@@ -118,6 +118,20 @@ impl AssocScratch {
             .and_then(Option::as_ref)
             .is_some_and(|(z, _)| box_overlaps_image(z, camera))
     }
+
+    /// The feasible pairs of track `track` in the last association through
+    /// this scratch, over `candidates` candidates: `(candidate, cost)`
+    /// with the cost the assignment saw (appearance included).
+    pub fn feasible(&self, track: usize, candidates: usize) -> Vec<(usize, f64)> {
+        let cols = candidates + self.innovations.len();
+        let row = track * cols;
+        (0..candidates)
+            .filter_map(|j| {
+                let c = *self.cost.get(row + j)?;
+                c.is_finite().then_some((j, c))
+            })
+            .collect()
+    }
 }
 
 /// Result of one camera's association.
@@ -288,11 +302,7 @@ pub fn associate(
         let c = track.kin.centre();
         let centre = Vector2::new(c.x, c.y);
         near.clear();
-        // Candidates passing the ground gate of this track.
-        near.extend((0..m).filter(|&j| {
-            let c = &candidates[j];
-            (c.floor - centre).norm() <= p.tau_g + p.floor_sigmas * c.floor_std
-        }));
+        near.extend((0..m).filter(|&j| passes_ground_gate(centre, &candidates[j], p)));
         // The innovations are written where they are kept: moving them
         // (600 bytes each) was a twentieth of CMC1's instructions.
         innovations.push([None, None]);
@@ -389,6 +399,13 @@ pub fn associate(
     }
     let unmatched = (0..m).filter(|&j| !taken[j]).collect();
     Association { matches, unmatched }
+}
+
+/// Whether candidate `c`'s floor point is within the ground gate of a track
+/// whose floor position is `centre`: `tau_g`, widened by `floor_sigmas`
+/// of the floor point's std.
+pub fn passes_ground_gate(centre: Vector2<f64>, c: &Candidate, p: &AssocParams) -> bool {
+    (c.floor - centre).norm() <= p.tau_g + p.floor_sigmas * c.floor_std
 }
 
 fn logit(p: f64) -> f64 {

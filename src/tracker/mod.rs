@@ -12,7 +12,8 @@
 //! and [`clock`] estimates their offsets; [`appearance`] turns
 //! re-identification embeddings into likelihood ratios. [`state`] names the
 //! state layout once;
-//! [`params`] holds every parameter of the method.
+//! [`params`] holds every parameter of the method; [`trace`] records its
+//! decisions when asked.
 
 pub mod appearance;
 pub mod associate;
@@ -26,6 +27,7 @@ pub mod motion;
 pub mod params;
 pub mod state;
 mod step;
+pub mod trace;
 pub mod ukf;
 pub mod update;
 

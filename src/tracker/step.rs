@@ -9,7 +9,8 @@ use crate::tracker::appearance::{
     cosine_distance, Appearance, AppearanceModel, DIFFERENT_PER_MATCH,
 };
 use crate::tracker::associate::{
-    associate, box_innovation, candidates, AssocParams, AssocScratch, Association, Candidate, Match,
+    associate, box_innovation, candidates, passes_ground_gate, AssocParams, AssocScratch,
+    Association, Candidate, Match,
 };
 use crate::tracker::birth::{distinct_cameras, mean_shift, one_per_camera, BirthPoint, BirthPrior};
 use crate::tracker::clock::OffsetEstimator;
@@ -24,6 +25,7 @@ use crate::tracker::measurement::BoxSigmaPoints;
 use crate::tracker::motion::{shape_jump, MotionModel};
 use crate::tracker::params::TrackerParams;
 use crate::tracker::state::{Gaussian, Keypoint, Track, CENTRE, KIN_DIM, KP_DIM};
+use crate::tracker::trace::{Identity, Pair, Reason, TraceEvent};
 use crate::tracker::ukf::Weights;
 use crate::tracker::update::{update_box, update_floor_contact, update_keypoints, KeypointParams};
 use nalgebra::Vector2;
@@ -177,6 +179,9 @@ pub struct Tracker {
     /// Per camera the correction (s) added to its times: its estimate
     /// minus the reference camera's, once that difference is confident.
     applied: Vec<Option<f64>>,
+    /// The decisions of the frames since the last [`Tracker::take_trace`]
+    /// (`None`: not tracing).
+    trace: Option<Vec<TraceEvent>>,
 }
 
 /// One camera's clock as the tracker sees it at the end of the run.
@@ -257,6 +262,7 @@ impl Tracker {
                 Vec::new()
             },
             applied: Vec::new(),
+            trace: None,
         }
     }
 
@@ -408,6 +414,7 @@ impl Tracker {
             if !self.clocks.is_empty() {
                 self.observe_clock(c, cands, &assoc);
             }
+            self.trace_association(c, cands, &assoc, &scratch[c]);
             self.collect(c, cands, assoc, &mut pending, &mut detected, &mut births);
             self.apply_updates(&pending, &scratch, true);
             pending.clear();
@@ -505,6 +512,7 @@ impl Tracker {
                     let sigmas = self.box_sigma_points();
                     let assoc = self.associate(&sigmas, c, cands, &mut scratch[c]);
                     self.observe_health(c, cands, &assoc, &scratch[c]);
+                    self.trace_association(c, cands, &assoc, &scratch[c]);
                     self.collect(c, cands, assoc, &mut pending, &mut detected, &mut births);
                     // Each camera was scored against the state the cameras
                     // before it left: its innovations are current.
@@ -543,6 +551,7 @@ impl Tracker {
         for (c, (view, assoc)) in views.iter().zip(assocs).enumerate() {
             if let (Some(cands), Some(assoc)) = (view, assoc) {
                 self.observe_health(c, cands, &assoc, &scratch[c]);
+                self.trace_association(c, cands, &assoc, &scratch[c]);
                 self.collect(c, cands, assoc, &mut pending, &mut detected, &mut births);
             }
         }
@@ -556,7 +565,9 @@ impl Tracker {
         let before = self.tracks.len();
         let since = self.support_since();
         self.archive_departing();
+        let ids = self.trace_ids();
         delete_lost(&mut self.tracks, self.max_misses);
+        let ids = self.trace_deaths(ids, Reason::Lost);
         let lost = before - self.tracks.len();
         remove_duplicates(
             &mut self.tracks,
@@ -575,8 +586,138 @@ impl Tracker {
             };
             merge_view_duplicates(&mut self.tracks, &self.cameras, &p);
         }
+        self.trace_deaths(ids, Reason::Duplicate);
         self.stats.tracks_deleted_lost += lost;
         self.stats.tracks_deleted_duplicate += before - lost - self.tracks.len();
+    }
+
+    /// The ids of the pool, when tracing (empty otherwise).
+    fn trace_ids(&self) -> Vec<u64> {
+        if self.trace.is_none() {
+            return Vec::new();
+        }
+        self.tracks.iter().map(|t| t.id).collect()
+    }
+
+    /// Traces the deaths of the tracks of `ids` no longer in the pool;
+    /// returns the pool's ids now.
+    fn trace_deaths(&mut self, ids: Vec<u64>, reason: Reason) -> Vec<u64> {
+        let now = self.trace_ids();
+        if let Some(trace) = self.trace.as_mut() {
+            let frame = self.frame;
+            trace.extend(ids.iter().filter(|id| !now.contains(id)).map(|&track| {
+                TraceEvent::Death {
+                    frame,
+                    track,
+                    reason,
+                }
+            }));
+        }
+        now
+    }
+
+    /// Traces a birth of `id` at `centre` from the detections `chosen`.
+    fn trace_birth(
+        &mut self,
+        frame: i64,
+        id: u64,
+        centre: Vector2<f64>,
+        chosen: &[BirthPoint],
+        views: &[Option<Vec<Candidate>>],
+        identity: Identity,
+    ) {
+        let Some(trace) = self.trace.as_mut() else {
+            return;
+        };
+        let cameras = &self.cameras;
+        let detections = chosen
+            .iter()
+            .filter_map(|p| {
+                let k = views[p.camera].as_ref()?.get(p.candidate)?;
+                Some((cameras[p.camera].name.clone(), k.index))
+            })
+            .collect();
+        trace.push(TraceEvent::Birth {
+            frame,
+            track: id,
+            floor: [centre.x, centre.y],
+            detections,
+            identity,
+        });
+    }
+
+    /// Traces camera `c`'s association: every track's gates, costs and
+    /// pick, and the detections left over (or that the camera was set
+    /// aside).
+    fn trace_association(
+        &mut self,
+        c: usize,
+        cands: &[Candidate],
+        assoc: &Association,
+        scratch: &AssocScratch,
+    ) {
+        let usable = self.health.usable(c);
+        let Some(trace) = self.trace.as_mut() else {
+            return;
+        };
+        let (frame, camera) = (self.frame, &self.cameras[c].name);
+        let mut took = vec![None; self.tracks.len()];
+        for m in &assoc.matches {
+            took[m.track] = Some(m);
+        }
+        for (i, t) in self.tracks.iter().enumerate() {
+            let centre = t.kin.centre();
+            let centre = Vector2::new(centre.x, centre.y);
+            let in_ground_gate = cands
+                .iter()
+                .filter(|k| passes_ground_gate(centre, k, &self.assoc))
+                .count();
+            if in_ground_gate == 0 && took[i].is_none() {
+                continue;
+            }
+            let feasible = scratch
+                .feasible(i, cands.len())
+                .into_iter()
+                .map(|(j, cost)| Pair {
+                    detection: cands[j].index,
+                    cost,
+                })
+                .collect();
+            trace.push(TraceEvent::Assign {
+                frame,
+                camera: camera.clone(),
+                track: t.id,
+                in_ground_gate,
+                feasible,
+                took: took[i].map(|m| cands[m.candidate].index),
+                shape_change: took[i].is_some_and(|m| m.shape_jump),
+            });
+        }
+        trace.push(if usable {
+            TraceEvent::Unassigned {
+                frame,
+                camera: camera.clone(),
+                detections: assoc.unmatched.iter().map(|&j| cands[j].index).collect(),
+            }
+        } else {
+            TraceEvent::SetAside {
+                frame,
+                camera: camera.clone(),
+            }
+        });
+    }
+
+    /// Tracing from now on: the decisions of each frame are kept until
+    /// [`Tracker::take_trace`].
+    pub fn with_trace(mut self, on: bool) -> Tracker {
+        self.trace = on.then(Vec::new);
+        self
+    }
+
+    /// The decisions recorded since the last call (empty unless
+    /// [`Tracker::with_trace`]).
+    pub fn take_trace(&mut self) -> Vec<TraceEvent> {
+        self.trace.as_mut().map(std::mem::take).unwrap_or_default()
     }
 
     /// Keeps the tracks about to be deleted as lost (with an appearance) for
@@ -874,6 +1015,8 @@ impl Tracker {
                 t.misses = 0;
                 t.hits += 1;
                 self.stats.tracks_reidentified += 1;
+                let id = t.id;
+                self.trace_birth(frame, id, centre, &chosen, views, Identity::LostNearby);
                 continue;
             }
             let (id, mut appearance, born) = match self.recognised(centre, &chosen, views) {
@@ -900,6 +1043,12 @@ impl Tracker {
                     appearance.update(p.camera, &k.det.embedding, k.appearance_scale);
                 }
             }
+            let identity = if born == frame {
+                Identity::New
+            } else {
+                Identity::Appearance
+            };
+            self.trace_birth(frame, id, centre, &chosen, views, identity);
             self.tracks.push(Track {
                 id,
                 kin,

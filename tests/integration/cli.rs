@@ -1901,3 +1901,133 @@ fn simulate_rejects_bad_embedding_flags() {
         assert!(stderr(&o).contains(needle), "{args:?}: {}", stderr(&o));
     }
 }
+
+// ---- what a user reads when a setup misbehaves: --trace and --events ----
+
+#[test]
+fn trace_records_every_decision_and_changes_nothing() {
+    let dir = dataset("trace", None);
+    let cfg = dir.join("config.toml");
+    let (traced, plain, trace) = (
+        dir.join("traced.csv"),
+        dir.join("plain.csv"),
+        dir.join("trace.jsonl"),
+    );
+    let run = |tracks: &Path, extra: &[&str]| {
+        let mut args = vec![
+            "--config",
+            cfg.to_str().unwrap(),
+            "--json",
+            "-q",
+            "--tracks",
+            tracks.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        let out = track(&args);
+        assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+        serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
+    };
+    let summary = run(&traced, &["--trace", trace.to_str().unwrap()]);
+    run(&plain, &[]);
+    assert_eq!(
+        std::fs::read_to_string(&traced).unwrap(),
+        std::fs::read_to_string(&plain).unwrap()
+    );
+    let events: Vec<serde_json::Value> = std::fs::read_to_string(&trace)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let of = |kind: &'static str| events.iter().filter(move |e| e["event"] == kind);
+    let stats = &summary["stats"];
+    let new_births = of("birth").filter(|e| e["identity"] == "new").count();
+    assert_eq!(new_births as u64, stats["tracks_started"].as_u64().unwrap());
+    let deaths = stats["tracks_deleted_lost"].as_u64().unwrap()
+        + stats["tracks_deleted_duplicate"].as_u64().unwrap();
+    assert_eq!(of("death").count() as u64, deaths);
+    // Every frame and camera says what it left for birth.
+    assert_eq!(of("unassigned").count(), 60 * 4);
+    let mut taken = 0;
+    for e in of("assign") {
+        if let Some(j) = e["took"].as_u64() {
+            taken += 1;
+            let feasible = e["feasible"].as_array().unwrap();
+            assert!(feasible.iter().any(|p| p["detection"] == j), "{e}");
+        }
+    }
+    assert_eq!(taken, stats["associated"].as_u64().unwrap());
+}
+
+#[test]
+fn events_list_every_error_the_scores_count() {
+    let dir = dataset("events", None);
+    let (gt, tracks, events) = (
+        dir.join("gt_world.txt"),
+        dir.join("estimate.txt"),
+        dir.join("events.csv"),
+    );
+    // An estimate made of the truth with known errors: person 1 missed in
+    // frame 10 (a miss, then a fragmentation), renamed from frame 30 on (a
+    // switch), and a box far from everybody in frame 20 (a false positive).
+    let truth = std::fs::read_to_string(&gt).unwrap();
+    let mut estimate = String::new();
+    for line in truth.lines() {
+        let f: Vec<&str> = line.split_whitespace().collect();
+        let (frame, id): (i64, u64) = (f[0].parse().unwrap(), f[1].parse().unwrap());
+        if id == 1 && frame == 10 {
+            continue;
+        }
+        let id = if id == 1 && frame >= 30 { 99 } else { id };
+        estimate.push_str(&format!("{frame} {id} {}\n", f[2..].join(" ")));
+        if frame == 20 && id == 2 {
+            estimate.push_str("20 77 -1 -1 -1 -1 -1 50 50 0.9 0.3 0.3 0.9\n");
+        }
+    }
+    std::fs::write(&tracks, estimate).unwrap();
+    let eval = |events: &Path| {
+        track(&[
+            "eval",
+            "--gt",
+            gt.to_str().unwrap(),
+            "--tracks",
+            tracks.to_str().unwrap(),
+            "--distance",
+            "ground",
+            "--json",
+            "--events",
+            events.to_str().unwrap(),
+        ])
+    };
+    let out = eval(&events);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let scores: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let text = std::fs::read_to_string(&events).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next(),
+        Some("frame,event,gt_id,track_id,previous_track_id")
+    );
+    let rows: Vec<&str> = lines.collect();
+    let count = |kind: &str| {
+        rows.iter()
+            .filter(|r| r.split(',').nth(1) == Some(kind))
+            .count() as u64
+    };
+    assert_eq!(count("switch"), scores["IDs"].as_u64().unwrap());
+    assert_eq!(count("fragmentation"), scores["Frag"].as_u64().unwrap());
+    assert_eq!(count("false_positive"), scores["FP"].as_u64().unwrap());
+    assert_eq!(count("miss"), scores["FN"].as_u64().unwrap());
+    let expected = [
+        "10,miss,1,,",
+        "11,fragmentation,1,1,1",
+        "20,false_positive,,77,",
+        "30,switch,1,99,1",
+    ];
+    assert_eq!(rows, expected, "{scores}");
+    // The events file may not replace an input.
+    let before = std::fs::read_to_string(&gt).unwrap();
+    let out = eval(&gt);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(stderr(&out).contains("--events"), "{}", stderr(&out));
+    assert_eq!(std::fs::read_to_string(&gt).unwrap(), before);
+}

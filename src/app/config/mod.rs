@@ -145,6 +145,9 @@ impl Config {
         if let Some(p) = self.output.health.as_mut() {
             resolve(p);
         }
+        if let Some(p) = self.output.trace.as_mut() {
+            resolve(p);
+        }
     }
 
     /// Checks every value once, naming the key that is wrong.

@@ -31,6 +31,11 @@ pub struct OutputConfig {
     /// (see docs/health.md). Default: not written.
     #[serde(default)]
     pub health: Option<PathBuf>,
+    /// The tracker's decisions, JSON Lines: per frame, camera and track the
+    /// gates, costs and pick; births and deaths (see
+    /// `src/tracker/trace.rs`). Default: not written.
+    #[serde(default)]
+    pub trace: Option<PathBuf>,
 }
 
 impl OutputConfig {

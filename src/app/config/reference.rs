@@ -367,6 +367,13 @@ const OUTPUT: &[Key] = &[
         valid: r##""##,
         doc: r##"Camera health per frame and camera, CSV `frame,camera,status,nis_mean,nis_others,nis_sigmas,residual_x_px,residual_y_px,shift_x_px,shift_y_px,shift_scatter,shift_sigmas,matched_fraction,lag_s,lag_sigmas` (docs/health.md); drawn by `track plot` as `health.svg`."##,
     },
+    Key {
+        key: "trace",
+        default: r##""##,
+        note: r##"none"##,
+        valid: r##""##,
+        doc: r##"The tracker's decisions, JSON Lines, one object per decision with `event`: `assign` (frame, camera, track, `in_ground_gate` detections, `feasible` pairs with their costs, the detection it `took` or null, `shape_change`), `unassigned` (a camera's detections no track took), `set_aside` (a camera whose health is not ok), `birth` (track, floor, its `(camera, detection)` pairs, `identity` new / lost_nearby / appearance), `death` (track, `reason` lost / duplicate). Detections are indices among the camera's detections of the frame, in input order. Also `track run --trace FILE`."##,
+    },
 ];
 
 const AREA: &[Key] = &[
