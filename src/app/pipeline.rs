@@ -150,7 +150,7 @@ fn track_frames_here(
             .output
             .trace
             .as_deref()
-            .map(|p| Ok::<_, Error>((AtomicFile::create(p)?, p.to_path_buf())))
+            .map(AtomicFile::create)
             .transpose()?,
         warnings: opts.health_warnings,
         input,
@@ -252,7 +252,7 @@ fn track_frames_here(
     if let Some(w) = health.csv {
         w.finish()?;
     }
-    if let Some((w, _)) = health.trace {
+    if let Some(w) = health.trace {
         w.commit()?;
     }
     let secs = busy.as_secs_f64();
@@ -289,8 +289,8 @@ type Written = (usize, Vec<u64>);
 struct Health<'a> {
     /// `[output] health`.
     csv: Option<HealthCsvWriter>,
-    /// `[output] trace`, and its path for errors.
-    trace: Option<(AtomicFile, PathBuf)>,
+    /// `[output] trace`.
+    trace: Option<AtomicFile>,
     /// One stderr line per change of state.
     warnings: bool,
     /// The input, to name it in the warnings.
@@ -300,11 +300,11 @@ struct Health<'a> {
 impl Health<'_> {
     /// The health and decisions of the frame just stepped.
     fn frame(&mut self, frame: i64, tracker: &mut crate::tracker::Tracker) -> Result<()> {
-        if let Some((out, path)) = self.trace.as_mut() {
+        if let Some(out) = self.trace.as_mut() {
             for event in tracker.take_trace() {
                 let line = serde_json::to_string(&event)
                     .map_err(|e| Error::Internal(format!("trace event: {e}")))?;
-                writeln!(out, "{line}").map_err(|e| Error::io(path.as_path(), e))?;
+                writeln!(out, "{line}").map_err(|e| Error::io(out.path(), e))?;
             }
         }
         if self.warnings {

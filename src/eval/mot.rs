@@ -435,8 +435,7 @@ pub fn evaluate(gt: &[BoxRow], est: &[BoxRow], distance: Distance, threshold: f6
 
 /// What happened to one ground-truth object or one estimate in one frame,
 /// as CLEAR MOT counted it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum EventKind {
     /// The object was matched to another track than the last one it had.
     Switch,
@@ -461,7 +460,7 @@ impl EventKind {
 }
 
 /// One counted error of CLEAR MOT, with who it concerns.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct MotEvent {
     /// Frame number.
     pub frame: i64,

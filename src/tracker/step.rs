@@ -1019,16 +1019,21 @@ impl Tracker {
                 self.trace_birth(frame, id, centre, &chosen, views, Identity::LostNearby);
                 continue;
             }
-            let (id, mut appearance, born) = match self.recognised(centre, &chosen, views) {
+            let recognised = self.recognised(centre, &chosen, views);
+            let identity = if recognised.is_some() {
+                self.stats.tracks_reidentified_by_appearance += 1;
+                Identity::Appearance
+            } else {
+                Identity::New
+            };
+            let (id, mut appearance, born) = match recognised {
                 Some(Recognised::Lost(i)) => {
                     // The lost track's record goes; the person goes on under
                     // its identity from the new state.
-                    self.stats.tracks_reidentified_by_appearance += 1;
                     let t = self.tracks.swap_remove(i);
                     (t.id, t.appearance, t.born)
                 }
                 Some(Recognised::Departed(i)) => {
-                    self.stats.tracks_reidentified_by_appearance += 1;
                     let d = self.archive.swap_remove(i);
                     (d.id, d.appearance, d.born)
                 }
@@ -1043,11 +1048,6 @@ impl Tracker {
                     appearance.update(p.camera, &k.det.embedding, k.appearance_scale);
                 }
             }
-            let identity = if born == frame {
-                Identity::New
-            } else {
-                Identity::Appearance
-            };
             self.trace_birth(frame, id, centre, &chosen, views, identity);
             self.tracks.push(Track {
                 id,
