@@ -104,6 +104,32 @@ pub struct AssocScratch {
 }
 
 impl AssocScratch {
+    /// A scratch holding an association made elsewhere (the multi mode's
+    /// best hypothesis), so that what reads an association (camera health,
+    /// the trace) reads this one alike: per track its innovations in both
+    /// modes, its mean box, and its feasible `(candidate, cost)` pairs over
+    /// `candidates` candidates.
+    pub fn of_association(
+        tracks: impl Iterator<Item = ([Option<BoxInnovation>; 2], Option<(BoxVector, f64)>)>,
+        feasible: &[Vec<(usize, f64)>],
+        candidates: usize,
+    ) -> AssocScratch {
+        let mut s = AssocScratch::default();
+        for (inn, mean_box) in tracks {
+            s.innovations.push(inn);
+            s.mean_boxes.push(mean_box);
+        }
+        let n = s.innovations.len();
+        let cols = candidates + n;
+        s.cost.resize(n * cols, f64::INFINITY);
+        for (i, pairs) in feasible.iter().enumerate().take(n) {
+            for &(j, c) in pairs.iter().filter(|(j, _)| *j < candidates) {
+                s.cost[i * cols + j] = c;
+            }
+        }
+        s
+    }
+
     /// The innovation that scored `m` in the last association through this
     /// scratch (`None` for a match it did not produce).
     pub fn innovation(&self, m: &Match) -> Option<&BoxInnovation> {

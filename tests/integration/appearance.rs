@@ -28,8 +28,15 @@ fn absence_scene(separability: Option<f64>) -> Vec<SimFrame> {
 
 /// Tracks `frames` with the default parameters; (rows, stats).
 fn track_scene(frames: &[SimFrame]) -> (Vec<BoxRow>, track::tracker::Stats) {
-    let params = TrackerParams::default();
-    let mut tracker = Tracker::new(&params, 0.5, ring_cameras(4, 6.0, 6.0), None);
+    track_scene_with(frames, &TrackerParams::default())
+}
+
+/// [`track_scene`] with `params`.
+fn track_scene_with(
+    frames: &[SimFrame],
+    params: &TrackerParams,
+) -> (Vec<BoxRow>, track::tracker::Stats) {
+    let mut tracker = Tracker::new(params, 0.5, ring_cameras(4, 6.0, 6.0), None);
     let mut rows = Vec::new();
     for f in frames {
         let n = f.frame.number;
@@ -56,9 +63,25 @@ fn score(gt: &[BoxRow], est: &[BoxRow]) -> mot::MotScores {
 
 #[test]
 fn informative_embeddings_bring_people_back_under_their_identity() {
+    people_come_back_under_their_identity(&TrackerParams::default());
+}
+
+/// The same in the multi-hypothesis mode: its hypotheses learn the
+/// appearance model from their unambiguous picks, and the tracks that
+/// leave its best hypotheses are recognised when they come back.
+#[test]
+fn the_multi_mode_brings_people_back_by_appearance() {
+    let params = TrackerParams {
+        mode: track::tracker::params::Mode::Multi,
+        ..TrackerParams::default()
+    };
+    people_come_back_under_their_identity(&params);
+}
+
+fn people_come_back_under_their_identity(params: &TrackerParams) {
     let boxes = absence_scene(None);
     let gt = truth(&boxes);
-    let (rows, stats) = track_scene(&boxes);
+    let (rows, stats) = track_scene_with(&boxes, params);
     let without = score(&gt, &rows);
     assert_eq!(stats.tracks_reidentified_by_appearance, 0);
     let with = absence_scene(Some(3.0));
@@ -75,7 +98,7 @@ fn informative_embeddings_bring_people_back_under_their_identity() {
         };
         assert_eq!(a.frame, strip(&b.frame));
     }
-    let (rows, stats) = track_scene(&with);
+    let (rows, stats) = track_scene_with(&with, params);
     let scores = score(&gt, &rows);
     eprintln!(
         "absence scene: without embeddings MOTA {:.2} IDF1 {:.2} ({} identities), with (S = 3) MOTA {:.2} IDF1 {:.2} ({} identities, {} re-identified by appearance)",

@@ -1936,8 +1936,19 @@ fn simulate_rejects_bad_embedding_flags() {
 
 #[test]
 fn trace_records_every_decision_and_changes_nothing() {
-    let dir = dataset("trace", None);
+    trace_in_mode("trace", "single");
+}
+
+/// The multi-hypothesis mode traces its best hypotheses' decisions.
+#[test]
+fn the_multi_mode_traces_its_best_hypotheses() {
+    trace_in_mode("trace-multi", "multi");
+}
+
+fn trace_in_mode(name: &str, mode: &str) {
+    let dir = dataset(name, None);
     let cfg = dir.join("config.toml");
+    let mode = format!("tracker.mode=\"{mode}\"");
     let (traced, plain, trace) = (
         dir.join("traced.csv"),
         dir.join("plain.csv"),
@@ -1951,6 +1962,8 @@ fn trace_records_every_decision_and_changes_nothing() {
             "-q",
             "--tracks",
             tracks.to_str().unwrap(),
+            "--set",
+            &mode,
         ];
         args.extend_from_slice(extra);
         let out = track(&args);

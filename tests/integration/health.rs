@@ -195,6 +195,30 @@ fn a_frozen_camera_is_frozen_by_frame_60_and_set_aside() {
     );
 }
 
+/// The multi-hypothesis mode shows its best hypotheses' associations to
+/// camera health: a dead and a bumped camera are found as in the single
+/// mode (the same frames as the single mode's tests), the other cameras
+/// stay clean, and the tracks hold.
+#[test]
+fn the_multi_mode_finds_a_dead_and_a_bumped_camera() {
+    let multi = ["--set", "tracker.mode=\"multi\""];
+    for (fault, camera, status, first, last) in [
+        ("sim4:dead:50", "sim4", "dead", 50, 60),
+        ("sim2:rotate:100:1.0", "sim2", "drifted", 100, 130),
+    ] {
+        let dir = scratch(&format!("multi-{status}"));
+        let run = scene(&dir.0, Some(fault), &multi);
+        let (got, since) = run.status(camera);
+        assert_eq!(got, status, "{fault}: {}", run.summary);
+        assert!(
+            (first..=last).contains(&since),
+            "{fault}: {status} since {since}"
+        );
+        run.others_clean(camera);
+        assert!(run.mota >= 95.0, "{fault}: MOTA {}", run.mota);
+    }
+}
+
 #[test]
 fn a_dead_camera_is_dead_by_frame_60() {
     let dir = scratch("dead");

@@ -40,6 +40,8 @@ pub struct Entry {
     /// The frame in which the track died, for an entry that only carries
     /// its recent estimates to the lagged output.
     pub died: Option<i64>,
+    /// Whether it died as another track's duplicate (else it was lost).
+    pub duplicate: bool,
     /// Hashes of its picks in the last frames, oldest first: entries of one
     /// label with the same recent associations stand for the same present
     /// (see [`hypothesis::Cluster::merge_equivalent`]).

@@ -32,6 +32,7 @@ use nalgebra::Vector2;
 use rayon::prelude::*;
 
 mod multi;
+mod observe;
 
 /// Work, in box unscented transforms (about 1 us each), from which a stage
 /// runs in parallel when `step` is called from outside any rayon pool: then
@@ -780,19 +781,13 @@ impl Tracker {
     /// `reid_seconds`.
     fn archive_departing(&mut self) {
         let oldest = self.frame - (self.params.reid_seconds * self.params.fps).round() as i64;
-        self.archive.retain(|d| d.last_seen >= oldest);
-        for t in &self.tracks {
-            if t.misses > self.max_misses && !t.appearance.is_empty() {
-                let c = t.kin.centre();
-                self.archive.push(Departed {
-                    id: t.id,
-                    born: t.born,
-                    floor: Vector2::new(c.x, c.y),
-                    last_seen: self.frame - t.misses as i64,
-                    appearance: t.appearance.clone(),
-                });
-            }
-        }
+        archive_lost(
+            &mut self.archive,
+            oldest,
+            self.frame,
+            self.max_misses,
+            &self.tracks,
+        );
     }
 
     /// First frame of the window in which a joint's measurements count as
@@ -956,6 +951,18 @@ impl Tracker {
     /// view's other boxes (other people); then moves those tracks'
     /// appearance towards their boxes. Ambiguous matches teach nothing.
     fn learn_appearance(&mut self, c: usize, cands: &[Candidate], matches: &[Match]) {
+        self.learn_appearance_model(c, cands, matches);
+        for m in matches.iter().filter(|m| m.unambiguous) {
+            let k = &cands[m.candidate];
+            let t = &mut self.tracks[m.track];
+            t.appearance.update(c, &k.det.embedding, k.appearance_scale);
+        }
+    }
+
+    /// The part of [`Tracker::learn_appearance`] that teaches the model
+    /// (the multi mode moves each hypothesis' tracks towards their boxes
+    /// itself).
+    fn learn_appearance_model(&mut self, c: usize, cands: &[Candidate], matches: &[Match]) {
         for m in matches.iter().filter(|m| m.unambiguous) {
             let Some(r) = self.tracks[m.track].appearance.reference(c) else {
                 continue;
@@ -970,11 +977,6 @@ impl Tracker {
                     self.appearance.learn_different(different);
                 }
             }
-        }
-        for m in matches.iter().filter(|m| m.unambiguous) {
-            let k = &cands[m.candidate];
-            let t = &mut self.tracks[m.track];
-            t.appearance.update(c, &k.det.embedding, k.appearance_scale);
         }
     }
 
@@ -1345,5 +1347,30 @@ impl Tracker {
             velocity: [v.x, v.y, v.z],
             centre_std: [0, 1, 2].map(|i| p[(i, i)].max(0.0).sqrt()),
         })
+    }
+}
+
+/// Forgets the archived tracks last seen before frame `oldest` and files
+/// those of `tracks` missed more than `max_misses` times (with an
+/// appearance) as of frame `now`.
+fn archive_lost<'a>(
+    archive: &mut Vec<Departed>,
+    oldest: i64,
+    now: i64,
+    max_misses: usize,
+    tracks: impl IntoIterator<Item = &'a Track>,
+) {
+    archive.retain(|d| d.last_seen >= oldest);
+    for t in tracks {
+        if t.misses > max_misses && !t.appearance.is_empty() {
+            let c = t.kin.centre();
+            archive.push(Departed {
+                id: t.id,
+                born: t.born,
+                floor: Vector2::new(c.x, c.y),
+                last_seen: now - t.misses as i64,
+                appearance: t.appearance.clone(),
+            });
+        }
     }
 }

@@ -6,6 +6,7 @@
 //! interact, and emit the estimates of the best hypotheses, `lag` frames
 //! late.
 
+use super::observe::{claims, unambiguous, Claims, Seen};
 use super::*;
 use crate::numeric::hash::{fx_hash, FastMap};
 use crate::numeric::lap;
@@ -96,6 +97,8 @@ struct Updated {
     assigned: Vec<(usize, u32, f64)>,
     /// Label pairs that may claim the same detection.
     edges: Vec<(u64, u64)>,
+    /// The live tracks of its best hypothesis, as the update saw them.
+    best: Vec<Seen>,
 }
 
 impl Tracker {
@@ -103,17 +106,27 @@ impl Tracker {
     pub(super) fn step_multi(&mut self, frame: &Frame) -> Vec<TrackEstimate> {
         self.stats.frames += 1;
         self.frame = frame.number;
-        let views = self.candidates(frame);
+        let mut views = self.candidates(frame);
         if views.iter().all(Option::is_none) {
             self.stats.frames_all_cameras_off += 1;
         }
+        self.health.begin_frame(frame);
+        // A camera its health sets aside takes no part in the hypotheses.
+        let aside: Vec<(usize, Vec<Candidate>)> = (0..views.len())
+            .filter(|&c| !self.health.usable(c))
+            .filter_map(|c| Some((c, views[c].take()?)))
+            .collect();
         let mut multi = self.multi.take().unwrap_or_default();
+        // The last frame's live tracks, to tell which of them left the best
+        // hypotheses now.
+        let mut before = std::mem::take(&mut self.tracks);
+        before.retain(|t| !multi.departed.iter().any(|d| d.id == t.id));
         let works = self.predict_and_see(std::mem::take(&mut multi.clusters), &views);
         let works = merge_interacting(works, self.params.hypotheses);
         let external = best_occluders(&works, views.len());
         let w = self.weighing();
         let one = |(k, work): (usize, Work)| self.update_cluster(work, k, &external, &views, &w);
-        let updated: Vec<Updated> =
+        let mut updated: Vec<Updated> =
             if works.len() > 1 && works.iter().map(|w| w.predicted.len()).sum::<usize>() > 8 {
                 works.into_par_iter().enumerate().map(one).collect()
             } else {
@@ -121,14 +134,18 @@ impl Tracker {
             };
         let mut assigned: FastMap<(usize, u32), f64> = FastMap::default();
         let mut edges = Vec::new();
-        for u in &updated {
+        let mut best = Vec::new();
+        for u in &mut updated {
             for &(c, j, p) in &u.assigned {
                 *assigned.entry((c, j)).or_default() += p;
             }
             edges.extend(u.edges.iter().copied());
+            best.append(&mut u.best);
         }
         multi.clusters = updated.into_iter().map(|u| u.cluster).collect();
-        self.collect_departed(&mut multi);
+        self.observe_best(&views, &aside, &best, w.ln_kappa);
+        self.health.end_frame();
+        self.collect_departed(&mut multi, &before);
         self.tracks = best_tracks(&multi);
         self.birth_multi(&mut multi, frame.number, &views, &assigned);
         multi.clusters = split(
@@ -430,7 +447,8 @@ impl Tracker {
                 }
             }
         }
-        let edges = shared_detections(&cluster, &seen);
+        let claims = claims(cluster.entries.iter().map(Labelled::label), &seen);
+        let edges = shared_detections(&claims);
         let mut next = Cluster {
             entries: children.list,
             hyps,
@@ -473,7 +491,33 @@ impl Tracker {
             .map(|((label, c, j), p)| (c, j, p / alive[&label]))
             .collect();
         assigned.sort_by(|a, b| (a.0, a.1).cmp(&(b.0, b.1)).then(a.2.total_cmp(&b.2)));
-        let entries = self.materialise(&next.entries, &cluster.entries, &predicted, &seen, views);
+        let best = next.hyps[0]
+            .entries
+            .iter()
+            .map(|&k| &next.entries[k as usize])
+            .filter(|ch| ch.alive())
+            .filter_map(|ch| {
+                let e = ch.parent as usize;
+                let label = ch.label;
+                Some(Seen {
+                    predicted: predicted[e].clone()?,
+                    views: seen[e].clone(),
+                    picks: ch.picks.clone(),
+                    mode: ch.mode,
+                    unambiguous: (ch.picks.iter().enumerate())
+                        .map(|(c, &j)| unambiguous(&claims, label, &seen[e][c], c, j))
+                        .collect(),
+                })
+            })
+            .collect();
+        let entries = self.materialise(
+            &next.entries,
+            &cluster.entries,
+            &predicted,
+            &seen,
+            views,
+            &claims,
+        );
         let mut cluster = Cluster {
             entries,
             hyps: next.hyps,
@@ -483,6 +527,7 @@ impl Tracker {
             cluster,
             assigned,
             edges,
+            best,
         }
     }
 
@@ -617,6 +662,7 @@ impl Tracker {
         predicted: &[Option<Track>],
         seen: &[Vec<View>],
         views: &[Option<Vec<Candidate>>],
+        claims: &Claims,
     ) -> Vec<Entry> {
         let lag = self.params.lag();
         let one = |ch: &Child| -> Entry {
@@ -666,6 +712,11 @@ impl Tracker {
                 }
                 first = false;
                 detected = true;
+                let view = &seen[ch.parent as usize][c];
+                if cand.appearance_scale > 0.0 && unambiguous(claims, ch.label, view, c, j) {
+                    t.appearance
+                        .update(c, &cand.det.embedding, cand.appearance_scale);
+                }
                 update_keypoints(&mut t, camera, cand.det, &self.kp_weights, &self.keypoint);
                 for kp in t.keypoints.iter_mut().filter(|kp| kp.measured) {
                     kp.measured = false;
@@ -683,6 +734,7 @@ impl Tracker {
                 track: t,
                 recent: parent.recent.clone(),
                 died: None,
+                duplicate: false,
                 history: ch.history.clone(),
             };
             e.record(estimate, lag);
@@ -706,14 +758,15 @@ impl Tracker {
         let mut dead_of: FastMap<u32, u32> = FastMap::default();
         let mut pair_cache: FastMap<(u32, u32), Option<u32>> = FastMap::default();
         let mut changed = false;
+        let lost =
+            |t: &Track| t.misses > self.max_misses || !t.kin.mean.iter().all(|v| v.is_finite());
         let hyps = std::mem::take(&mut cluster.hyps);
         let mut out = Vec::with_capacity(hyps.len());
         for mut h in hyps {
             let mut kill: Vec<u32> = Vec::new();
             let alive = alive_entries(&cluster.entries, &h.entries);
             for &e in &alive {
-                let t = &cluster.entries[e as usize].track;
-                if t.misses > self.max_misses || !t.kin.mean.iter().all(|v| v.is_finite()) {
+                if lost(&cluster.entries[e as usize].track) {
                     kill.push(e);
                 }
             }
@@ -735,6 +788,7 @@ impl Tracker {
                 let d = *dead_of.entry(v).or_insert_with(|| {
                     let mut e = cluster.entries[v as usize].clone();
                     e.died = Some(self.frame);
+                    e.duplicate = !lost(&e.track);
                     if let Some(last) = e.recent.last_mut() {
                         *last = None;
                     }
@@ -803,23 +857,62 @@ impl Tracker {
         None
     }
 
-    /// Files the tracks that died in their cluster's best hypothesis this
-    /// frame under `departed`, and ages and forgets the departed.
-    fn collect_departed(&mut self, multi: &mut Multi) {
+    /// Files the tracks of the last frame's best hypotheses (`before`) that
+    /// are not alive in this frame's under `departed`, and ages and forgets
+    /// the departed. A track leaves the best hypotheses by dying in them,
+    /// or because a hypothesis without it (one where it died earlier, or
+    /// never existed) became the best: its last state is then its state in
+    /// `before`, missed once more.
+    fn collect_departed(&mut self, multi: &mut Multi, before: &[Track]) {
         for t in &mut multi.departed {
             t.misses += 1;
         }
         let max = self.max_misses;
+        // The departed that age out stay recognisable by appearance.
+        let oldest = self.frame - (self.params.reid_seconds * self.params.fps).round() as i64;
+        archive_lost(&mut self.archive, oldest, self.frame, max, &multi.departed);
         multi.departed.retain(|t| t.misses <= max);
+        let mut alive: FastMap<u64, ()> = FastMap::default();
+        let mut died: FastMap<u64, &Entry> = FastMap::default();
         for c in &multi.clusters {
             for &e in &c.best().entries {
                 let e = &c.entries[e as usize];
-                if e.died == Some(self.frame) && !multi.departed.iter().any(|t| t.id == e.track.id)
-                {
-                    multi.departed.push(e.track.clone());
-                    self.stats.tracks_deleted_lost += 1;
+                if e.alive() {
+                    alive.insert(e.label(), ());
+                } else if e.died == Some(self.frame) {
+                    died.insert(e.label(), e);
                 }
             }
+        }
+        for t in before {
+            if alive.contains_key(&t.id) || multi.departed.iter().any(|d| d.id == t.id) {
+                continue;
+            }
+            let (track, duplicate) = match died.get(&t.id) {
+                Some(e) => (e.track.clone(), e.duplicate),
+                None => {
+                    let mut t = t.clone();
+                    t.misses += 1;
+                    (t, false)
+                }
+            };
+            if let Some(trace) = self.trace.as_mut() {
+                trace.push(TraceEvent::Death {
+                    frame: self.frame,
+                    track: t.id,
+                    reason: if duplicate {
+                        Reason::Duplicate
+                    } else {
+                        Reason::Lost
+                    },
+                });
+            }
+            if duplicate {
+                self.stats.tracks_deleted_duplicate += 1;
+            } else {
+                self.stats.tracks_deleted_lost += 1;
+            }
+            multi.departed.push(track);
         }
     }
 
@@ -874,6 +967,7 @@ impl Tracker {
                 }),
             };
             let mut appearance = Appearance::default();
+            let identity = recognised.map_or(Identity::New, |(_, i)| i);
             let (id, born, hits, recent) = match recognised {
                 Some((id, identity)) => {
                     match identity {
@@ -899,6 +993,7 @@ impl Tracker {
                     (self.next_id - 1, frame, 0, Vec::new())
                 }
             };
+            self.trace_birth(frame, id, centre, &chosen, views, identity);
             for p in &chosen {
                 if let Some(k) = views[p.camera].as_ref().map(|v| &v[p.candidate]) {
                     appearance.update(p.camera, &k.det.embedding, k.appearance_scale);
@@ -918,6 +1013,7 @@ impl Tracker {
                 track: track.clone(),
                 recent,
                 died: None,
+                duplicate: false,
                 history: remembered(&[], &[], self.params.history_frames),
             };
             entry.record(estimate, self.params.lag());
@@ -1168,22 +1264,10 @@ fn best_occluders(works: &[Work], cameras: usize) -> Vec<Vec<(usize, Occluder)>>
     out
 }
 
-/// Label pairs of `cluster` whose entries may take the same detection.
-fn shared_detections(cluster: &Cluster<Entry>, seen: &[Vec<View>]) -> Vec<(u64, u64)> {
-    let mut by_detection: FastMap<(usize, u32), Vec<u64>> = FastMap::default();
-    for (e, v) in seen.iter().enumerate() {
-        let label = cluster.entries[e].label();
-        for (c, view) in v.iter().enumerate() {
-            for q in &view.pairs {
-                let l = by_detection.entry((c, q.candidate)).or_default();
-                if !l.contains(&label) {
-                    l.push(label);
-                }
-            }
-        }
-    }
+/// Label pairs that may take the same detection.
+fn shared_detections(claims: &Claims) -> Vec<(u64, u64)> {
     let mut edges = Vec::new();
-    for labels in by_detection.values() {
+    for labels in claims.values() {
         for w in labels.windows(2) {
             edges.push((w[0], w[1]));
         }
