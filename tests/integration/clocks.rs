@@ -271,3 +271,29 @@ fn convert_keeps_times_and_writes_those_of_clock() {
         let _ = std::fs::remove_dir_all(d);
     }
 }
+
+/// The multi mode does not use clocks yet: a run that has them (time
+/// stamps, a `[[clock]]`, offset estimation) says so once; a run without
+/// them, or in the single mode, does not.
+#[test]
+fn the_multi_mode_says_it_takes_cameras_at_the_frame_time() {
+    let said = |s: &RunSummary| {
+        s.warnings
+            .iter()
+            .filter(|w| w.contains("takes every camera at the frame's time"))
+            .count()
+    };
+    let timed = write("multi-timed", &scene(40, 0.1), false);
+    let sync = write("multi-sync", &scene(40, 0.0), true);
+    let multi = ["tracker.mode=\"multi\""];
+    let clock = "\n[[clock]]\ncamera = \"sim3\"\noffset_s = 0.06\n";
+    assert_eq!(said(&run(&timed, "", &multi).0), 1);
+    assert_eq!(said(&run(&sync, clock, &multi).0), 1);
+    let estimate = ["tracker.mode=\"multi\"", "tracker.estimate_offsets=true"];
+    assert_eq!(said(&run(&sync, "", &estimate).0), 1);
+    assert_eq!(said(&run(&sync, "", &multi).0), 0);
+    assert_eq!(said(&run(&timed, "", &[]).0), 0);
+    for d in [timed, sync] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
