@@ -412,7 +412,9 @@ impl CameraState {
     /// The camera against its partners in good standing: how many have
     /// enough samples, how many disagree on the angle (entering, staying)
     /// and how many it trails by a lag; the median move of the angle (rad)
-    /// and the median lag (s).
+    /// and the median lag (s). The report's; a frame's decisions take
+    /// [`CameraState::shift_votes`] and, only when the lag test needs them,
+    /// [`CameraState::lag_votes`], without the medians.
     fn disagreement(
         &self,
         cameras: &[CameraState],
@@ -420,29 +422,49 @@ impl CameraState {
         buf: &mut [Vec<f64>; 3],
     ) -> Disagreement {
         let mut out = Disagreement::default();
-        for v in buf.iter_mut() {
-            v.clear();
-        }
-        let [moves, sizes, lags] = buf;
-        let (mut z_sum, mut lag_z_sum) = (0.0, 0.0);
-        let judged = |p: &&Partner| {
+        self.shift_votes(cameras, t, buf, &mut out);
+        let [moves, _, lags] = buf;
+        moves.sort_by(f64::total_cmp);
+        out.median_move = median_without(moves, None);
+        self.lag_votes(cameras, lags, &mut out);
+        lags.sort_by(f64::total_cmp);
+        out.median_lag = median_without(lags, None);
+        out
+    }
+
+    /// The partners in good standing that a camera is compared with.
+    fn judged<'a>(&'a self, cameras: &'a [CameraState]) -> impl Iterator<Item = &'a Partner> {
+        self.partners.iter().filter(|p| {
             cameras
                 .get(p.camera as usize)
                 .is_some_and(CameraState::judges)
-        };
-        for p in self.partners.iter().filter(judged) {
+        })
+    }
+
+    /// The angle part of [`CameraState::disagreement`] (`compared`,
+    /// `entering`, `staying`, `sigmas`, `scatter`), one pass over the
+    /// partners; `buf` is left holding the partners' moves (rad), their
+    /// sizes in scatters and their z.
+    fn shift_votes(
+        &self,
+        cameras: &[CameraState],
+        t: Thresholds,
+        buf: &mut [Vec<f64>; 3],
+        out: &mut Disagreement,
+    ) {
+        for v in buf.iter_mut() {
+            v.clear();
+        }
+        let [moves, sizes, zs] = buf;
+        let mut z_sum = 0.0;
+        for p in self.judged(cameras) {
             if let Some((d, se, scatter)) = p.shift() {
                 out.compared += 1;
-                z_sum += d / se.max(1e-12);
+                let z = d / se.max(1e-12);
+                z_sum += z;
+                zs.push(z);
                 moves.push(d);
                 sizes.push(d / scatter.max(1e-12));
-            }
-            let (l, se) = p.lag.lag();
-            if l.is_finite() {
-                out.timed += 1;
-                lag_z_sum += l / se.max(1e-12);
-                lags.push(l);
-                out.late += usize::from(l > 0.0);
             }
         }
         // The evidence of all partners together (Stouffer's z, the mean
@@ -453,26 +475,36 @@ impl CameraState {
             let n = out.compared as f64;
             out.sigmas = z_sum / n.sqrt();
             out.scatter = sizes.iter().sum::<f64>() / n;
+            // `sign * z` is `sign * d / se` to the bit: the sign is +-1
+            // (or NaN, which fails both tests either way).
             let sign = out.scatter.signum();
-            for p in self.partners.iter().filter(judged) {
-                if let Some((d, se, _)) = p.shift() {
-                    let z = sign * d / se.max(1e-12);
-                    out.entering += usize::from(z > t.confirm);
-                    out.staying += usize::from(z > 0.5 * t.confirm);
-                }
+            for z in zs.iter().map(|z| sign * z) {
+                out.entering += usize::from(z > t.confirm);
+                out.staying += usize::from(z > 0.5 * t.confirm);
             }
         } else {
             (out.sigmas, out.scatter) = (f64::NAN, f64::NAN);
+        }
+    }
+
+    /// The lag part of [`CameraState::disagreement`] (`timed`, `late`,
+    /// `lag_sigmas`); `lags` is left holding the partners' lags (s).
+    fn lag_votes(&self, cameras: &[CameraState], lags: &mut Vec<f64>, out: &mut Disagreement) {
+        lags.clear();
+        let mut lag_z_sum = 0.0;
+        for p in self.judged(cameras) {
+            let (l, se) = p.lag.lag();
+            if l.is_finite() {
+                out.timed += 1;
+                lag_z_sum += l / se.max(1e-12);
+                lags.push(l);
+                out.late += usize::from(l > 0.0);
+            }
         }
         out.lag_sigmas = match out.timed {
             0 => f64::NAN,
             n => lag_z_sum / (n as f64).sqrt(),
         };
-        moves.sort_by(f64::total_cmp);
-        out.median_move = median_without(moves, None);
-        lags.sort_by(f64::total_cmp);
-        out.median_lag = median_without(lags, None);
-        out
     }
 
     /// How far the windowed mean box residual moved from the camera's own
@@ -669,6 +701,32 @@ struct FloorMatch {
     /// The person's angular velocity about the camera (rad/s, from the
     /// track), NaN for a track too young for its velocity to be its own.
     spin: f64,
+}
+
+/// Whether two floor points `d` apart (m), of stds `a` and `b`, are of two
+/// people: `|d| > PAIR_GATE_M + PAIR_GATE_SIGMAS * hypot(a, b)`, with both
+/// lengths as `hypot` gives them. A `hypot` costs some 50 instructions, a
+/// square root one, and every pair of every frame asks (issue 25: two of
+/// them per pair were an eighth of the partner tests' cost on CMC1), so
+/// the lengths are square roots of sums of squares, within a few units in
+/// the last place of `hypot`'s; only when the two sides are within a
+/// relative 1e-9 of each other (or not finite) does `hypot` decide, so the
+/// answer is `hypot`'s, to the bit.
+fn two_people(d: [f64; 2], a: f64, b: f64) -> bool {
+    // The gate is at least PAIR_GATE_M, so squares too small to be normal
+    // (a gap or std under 1e-154) move either side by nothing it can see.
+    const MARGIN: f64 = 1e-9;
+    let gap = (d[0] * d[0] + d[1] * d[1]).sqrt();
+    let limit = PAIR_GATE_M + PAIR_GATE_SIGMAS * (a * a + b * b).sqrt();
+    if gap.is_finite() && limit.is_finite() {
+        if gap > limit * (1.0 + MARGIN) {
+            return true;
+        }
+        if gap < limit * (1.0 - MARGIN) {
+            return false;
+        }
+    }
+    d[0].hypot(d[1]) > PAIR_GATE_M + PAIR_GATE_SIGMAS * a.hypot(b)
 }
 
 /// The median of the sorted values `sorted` with one copy of `own` left
@@ -990,8 +1048,7 @@ impl Health {
                     // Two boxes given to one track by two cameras need not
                     // be of one person (a wrong association): points this
                     // far apart are not compared.
-                    let gap = (o.floor[0] - p[0]).hypot(o.floor[1] - p[1]);
-                    if gap > PAIR_GATE_M + PAIR_GATE_SIGMAS * m.std.hypot(o.std) {
+                    if two_people([o.floor[0] - p[0], o.floor[1] - p[1]], m.std, o.std) {
                         continue;
                     }
                     let dq = [o.floor[0] - c[0], o.floor[1] - c[1]];
@@ -1107,18 +1164,24 @@ impl Health {
             // disagrees with (or trails) most of its partners in good
             // standing, at least two, where a healthy camera disagrees only
             // with the bumped (or late) one.
-            let votes = s.disagreement(&self.cameras, thresholds, &mut buf);
+            let mut votes = Disagreement::default();
+            s.shift_votes(&self.cameras, thresholds, &mut buf, &mut votes);
             let most = |n: usize, of: usize| of >= MIN_OTHERS && 2 * n > of;
             let min_lag = thresholds.min_lag;
             let (lag_on, lag_off) = thresholds.lag_z;
-            let confirmed = most(votes.late, votes.timed) && votes.lag_sigmas > CONFIRM_SIGMAS;
+            // The partners' lag fits only when the lag against the tracks
+            // would make the camera `lagging`: they decide nothing else.
+            let mut confirmed = || {
+                s.lag_votes(&self.cameras, &mut buf[2], &mut votes);
+                most(votes.late, votes.timed) && votes.lag_sigmas > CONFIRM_SIGMAS
+            };
             let lagging = match (lag_ref, s.lag_now.0.is_finite()) {
                 (Some(r), true) => {
                     let (l, se) = s.lag_now;
                     let d = l - r;
                     let z = d / se.max(1e-9);
                     (
-                        z > lag_on && d > min_lag && confirmed,
+                        z > lag_on && d > min_lag && confirmed(),
                         z > lag_off && d > 0.5 * min_lag,
                     )
                 }
@@ -1333,6 +1396,158 @@ mod tests {
             assert_eq!(pool.others(None, 1), Some(median(&mut all)));
         }
         assert_eq!(Pool::default().others(None, 1), None);
+    }
+
+    #[test]
+    fn the_pair_gate_without_hypot_answers_as_hypot_does() {
+        let reference = |d: [f64; 2], a: f64, b: f64| {
+            d[0].hypot(d[1]) > PAIR_GATE_M + PAIR_GATE_SIGMAS * a.hypot(b)
+        };
+        let mut rng = crate::numeric::rng::Rng::new(11);
+        let mut cases: Vec<([f64; 2], f64, f64)> = Vec::new();
+        for _ in 0..20_000 {
+            let (a, b) = (0.5 * rng.uniform(), 0.5 * rng.uniform());
+            let limit = PAIR_GATE_M + PAIR_GATE_SIGMAS * a.hypot(b);
+            let turn = std::f64::consts::TAU * rng.uniform();
+            // Gaps anywhere, and gaps at the gate to the last few bits,
+            // where the square roots and `hypot` may round apart.
+            let gap = if rng.uniform() < 0.5 {
+                3.0 * limit * rng.uniform()
+            } else {
+                let ulps = (rng.uniform() * 16.0).floor() - 8.0;
+                limit * (1.0 + ulps * f64::EPSILON)
+            };
+            cases.push(([gap * turn.cos(), gap * turn.sin()], a, b));
+        }
+        let odd = [0.0, -0.0, 1e-170, -1e-300, 1e200, f64::INFINITY, f64::NAN];
+        for &x in &odd {
+            for &y in &odd {
+                cases.push(([x, y], 0.1, 0.2));
+                cases.push(([0.3, 0.4], x, y));
+                cases.push(([x, 0.6], y, 0.0));
+            }
+        }
+        for (d, a, b) in cases {
+            assert_eq!(two_people(d, a, b), reference(d, a, b), "{d:?} {a} {b}");
+        }
+    }
+
+    /// A camera with partners of every kind: too few samples, moved, not
+    /// moved, lagging, and in and out of good standing.
+    fn cameras_with_partners(seed: u64) -> Vec<CameraState> {
+        let mut rng = crate::numeric::rng::Rng::new(seed);
+        let mut cameras = vec![CameraState::default(); 8];
+        cameras[3].status = Some(CameraStatus::Drifted);
+        cameras[5].status = Some(CameraStatus::Lagging);
+        for k in 1..8u32 {
+            let mut p = Partner {
+                camera: k,
+                now: Moments::default(),
+                base: Moments::default(),
+                lag: PairLag::default(),
+            };
+            let samples = (rng.uniform() * 200.0) as usize;
+            let (moved, late) = (0.05 * rng.normal(), 0.2 * rng.normal());
+            for i in 0..samples {
+                let spin = rng.normal();
+                let x = 0.02 * rng.normal() + if i > samples / 2 { moved } else { 0.0 };
+                let weight = 0.5 + rng.uniform();
+                p.now.add_weighted(x, weight, 0.99);
+                p.base.add_weighted(x, weight, 0.999);
+                p.lag.add(x + late * spin, spin, 0.99);
+            }
+            cameras[0].partners.push(p);
+        }
+        cameras
+    }
+
+    /// The partner votes as one loop computed them before they were split
+    /// (issue 25's version, with the second pass over the partners).
+    fn votes_in_two_passes(
+        s: &CameraState,
+        cameras: &[CameraState],
+        t: Thresholds,
+    ) -> Disagreement {
+        let mut out = Disagreement::default();
+        let (mut moves, mut sizes, mut lags) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut z_sum, mut lag_z_sum) = (0.0, 0.0);
+        let judged = |p: &&Partner| cameras[p.camera as usize].judges();
+        for p in s.partners.iter().filter(judged) {
+            if let Some((d, se, scatter)) = p.shift() {
+                out.compared += 1;
+                z_sum += d / se.max(1e-12);
+                moves.push(d);
+                sizes.push(d / scatter.max(1e-12));
+            }
+            let (l, se) = p.lag.lag();
+            if l.is_finite() {
+                out.timed += 1;
+                lag_z_sum += l / se.max(1e-12);
+                lags.push(l);
+                out.late += usize::from(l > 0.0);
+            }
+        }
+        if out.compared > 0 {
+            let n = out.compared as f64;
+            out.sigmas = z_sum / n.sqrt();
+            out.scatter = sizes.iter().sum::<f64>() / n;
+            let sign = out.scatter.signum();
+            for p in s.partners.iter().filter(judged) {
+                if let Some((d, se, _)) = p.shift() {
+                    let z = sign * d / se.max(1e-12);
+                    out.entering += usize::from(z > t.confirm);
+                    out.staying += usize::from(z > 0.5 * t.confirm);
+                }
+            }
+        } else {
+            (out.sigmas, out.scatter) = (f64::NAN, f64::NAN);
+        }
+        out.lag_sigmas = match out.timed {
+            0 => f64::NAN,
+            n => lag_z_sum / (n as f64).sqrt(),
+        };
+        out.median_move = median(&mut moves);
+        out.median_lag = median(&mut lags);
+        out
+    }
+
+    #[test]
+    fn split_partner_votes_equal_the_two_pass_votes() {
+        let t = Thresholds {
+            lag_z: (8.0, 4.0),
+            min_lag: 0.06,
+            confirm: CONFIRM_SIGMAS,
+        };
+        let bits = |d: &Disagreement| {
+            let f = [
+                d.sigmas,
+                d.scatter,
+                d.median_move,
+                d.lag_sigmas,
+                d.median_lag,
+            ];
+            let n = [d.compared, d.entering, d.staying, d.timed, d.late];
+            (f.map(f64::to_bits), n)
+        };
+        let mut buf = Default::default();
+        let mut voted = 0;
+        for seed in 0..200 {
+            let cameras = cameras_with_partners(seed);
+            let want = votes_in_two_passes(&cameras[0], &cameras, t);
+            let got = cameras[0].disagreement(&cameras, t, &mut buf);
+            assert_eq!(bits(&got), bits(&want), "seed {seed}: {got:?} {want:?}");
+            // And the frame's decision, which takes the angle votes alone.
+            let mut shift = Disagreement::default();
+            cameras[0].shift_votes(&cameras, t, &mut buf, &mut shift);
+            assert_eq!(
+                (shift.compared, shift.entering, shift.staying),
+                (want.compared, want.entering, want.staying)
+            );
+            assert_eq!(shift.sigmas.to_bits(), want.sigmas.to_bits());
+            voted += usize::from(want.entering > 0 && want.timed > 0);
+        }
+        // The cases exercise the votes, not only empty partners.
+        assert!(voted > 20, "{voted}");
     }
 
     #[test]
