@@ -729,6 +729,50 @@ fn two_people(d: [f64; 2], a: f64, b: f64) -> bool {
     d[0].hypot(d[1]) > PAIR_GATE_M + PAIR_GATE_SIGMAS * a.hypot(b)
 }
 
+/// `y.atan2(x)` where it is at most [`SMALL_ANGLE_TAN`] in tangent, in a
+/// third of the instructions (about 40 against 134 on CMC1): `atan(y / x)`
+/// by the polynomial of fdlibm's `atan` (Sun Microsystems, 1993:
+/// "Permission to use, copy, modify, and distribute this software is
+/// freely granted, provided that this notice is preserved"), which may
+/// round a result a unit in the last place away from the C library's
+/// `atan2`. Larger angles, and anything not finite, go to `atan2`: the
+/// partner angles are clamped at [`AGREE_MAX`] and nearly all are small,
+/// and the `atan2` of every pair of every frame was a sixth of the
+/// partner tests' cost on CMC1 (issue 25).
+fn small_angle(y: f64, x: f64) -> f64 {
+    // fdlibm s_atan.c, aT[0..=10], by their bits as fdlibm gives them.
+    const AT: [f64; 11] = [
+        f64::from_bits(0x3FD5_5555_5555_550D),
+        f64::from_bits(0xBFC9_9999_9998_EBC4),
+        f64::from_bits(0x3FC2_4924_9200_83FF),
+        f64::from_bits(0xBFBC_71C6_FE23_1671),
+        f64::from_bits(0x3FB7_45CD_C54C_206E),
+        f64::from_bits(0xBFB3_B0F2_AF74_9A6D),
+        f64::from_bits(0x3FB1_0D66_A0D0_3D51),
+        f64::from_bits(0xBFAD_DE2D_52DE_FD9A),
+        f64::from_bits(0x3FA9_7B4B_2476_0DEB),
+        f64::from_bits(0xBFA2_B444_2C6A_6C2F),
+        f64::from_bits(0x3F90_AD3A_E322_DA11),
+    ];
+    if !(x > 0.0 && y.abs() <= SMALL_ANGLE_TAN * x) {
+        return y.atan2(x);
+    }
+    let t = y / x;
+    if t.abs() < 2f64.powi(-27) {
+        // atan(t) = t to the last bit (and a signed zero keeps its sign).
+        return t;
+    }
+    let z = t * t;
+    let w = z * z;
+    let s1 = z * (AT[0] + w * (AT[2] + w * (AT[4] + w * (AT[6] + w * (AT[8] + w * AT[10])))));
+    let s2 = w * (AT[1] + w * (AT[3] + w * (AT[5] + w * (AT[7] + w * AT[9]))));
+    t - t * (s1 + s2)
+}
+
+/// Largest tangent [`small_angle`] takes itself: fdlibm's polynomial
+/// holds to 7/16 (about 0.41 rad, beyond [`AGREE_MAX`]).
+const SMALL_ANGLE_TAN: f64 = 7.0 / 16.0;
+
 /// The median of the sorted values `sorted` with one copy of `own` left
 /// out (when given; it must be one of them): the others' median of each
 /// camera from one sort of all cameras' values, so a frame's decisions
@@ -1053,7 +1097,7 @@ impl Health {
                     }
                     let dq = [o.floor[0] - c[0], o.floor[1] - c[1]];
                     let angle =
-                        (dp[0] * dq[1] - dp[1] * dq[0]).atan2(dp[0] * dq[0] + dp[1] * dq[1]);
+                        small_angle(dp[0] * dq[1] - dp[1] * dq[0], dp[0] * dq[0] + dp[1] * dq[1]);
                     if !angle.is_finite() {
                         continue;
                     }
@@ -1548,6 +1592,36 @@ mod tests {
         }
         // The cases exercise the votes, not only empty partners.
         assert!(voted > 20, "{voted}");
+    }
+
+    #[test]
+    fn small_angles_are_atan2_to_a_unit_in_the_last_place() {
+        let mut rng = crate::numeric::rng::Rng::new(5);
+        let mut worst = 0.0f64;
+        for _ in 0..200_000 {
+            let x = 10f64.powf(6.0 * rng.uniform() - 3.0);
+            let t = SMALL_ANGLE_TAN * (2.0 * rng.uniform() - 1.0);
+            let y = t * x;
+            let (got, want) = (small_angle(y, x), y.atan2(x));
+            let ulp = f64::from_bits(want.abs().to_bits() + 1) - want.abs();
+            worst = worst.max((got - want).abs() / ulp);
+        }
+        assert!(worst <= 1.0, "{worst} units in the last place");
+        // Outside its range it is atan2 itself.
+        for (y, x) in [
+            (1.0, 1.0),
+            (-1.0, 0.5),
+            (0.1, -1.0),
+            (0.0, -0.0),
+            (-0.0, 0.0),
+            (-0.0, 2.0),
+        ] {
+            assert_eq!(small_angle(y, x).to_bits(), y.atan2(x).to_bits(), "{y} {x}");
+        }
+        for (y, x) in [(f64::NAN, 1.0), (1.0, f64::NAN), (f64::INFINITY, 1.0)] {
+            let (got, want) = (small_angle(y, x), y.atan2(x));
+            assert!(got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()));
+        }
     }
 
     #[test]
