@@ -124,9 +124,9 @@ const VAGUE_PRECISION: f64 = 1e-6;
 /// Constrains one pose: `means` (the smoothed joint positions, moved in
 /// place to the constrained ones) with covariances `covs`, and `bones` as
 /// [`bones`] gives them. Returns each joint's posterior covariance at the
-/// constrained positions; with `marginals` false, the last pass that
-/// computes them there is left out and they are those of the pass before
-/// (within the convergence tolerance of the final point).
+/// constrained positions; with `marginals` false they are not computed
+/// (the pass stops a step earlier, within the convergence tolerance) and
+/// `covs` comes back as given.
 pub fn constrain(
     tree: &Tree,
     bones: &[Bone],
@@ -197,26 +197,33 @@ pub fn constrain(
                 g[p] -= folded;
             }
         }
-        // Roots to leaves: the step, and each joint's marginal covariance.
+        // Roots to leaves: the step.
         let mut step = vec![Vector3::zeros(); n];
         let mut moved = 0.0f64;
         for &j in &tree.order {
-            let (s, m) = match tree.parent[j] {
-                None => (-(inv[j] * g[j]), inv[j]),
-                Some(p) => {
-                    let b = couple[j];
-                    let k = inv[j] * b;
-                    (
-                        -(inv[j] * g[j]) - k * step[p],
-                        inv[j] + k * marginal[p] * k.transpose(),
-                    )
-                }
+            let s = match tree.parent[j] {
+                None => -(inv[j] * g[j]),
+                Some(p) => -(inv[j] * g[j]) - inv[j] * couple[j] * step[p],
             };
             step[j] = s;
-            marginal[j] = (m + m.transpose()) * 0.5;
             moved = moved.max(s.norm());
         }
-        if moved < CONVERGED || pass == ITERATIONS {
+        let last = moved < CONVERGED || pass == ITERATIONS;
+        if last && marginals {
+            // Each joint's marginal covariance, at this (the final) point
+            // only: a pass that moves on would discard them.
+            for &j in &tree.order {
+                let m = match tree.parent[j] {
+                    None => inv[j],
+                    Some(p) => {
+                        let k = inv[j] * couple[j];
+                        inv[j] + k * marginal[p] * k.transpose()
+                    }
+                };
+                marginal[j] = (m + m.transpose()) * 0.5;
+            }
+        }
+        if last {
             break;
         }
         for j in 0..n {

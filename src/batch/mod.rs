@@ -214,9 +214,13 @@ fn piece<'a>(
         breaks += smooth::rts_in_place(&mut states.kin, &m.kin, jump);
     }
     if p.smooth {
-        for column in &mut states.joints {
-            breaks += smooth::rts_in_place(column, &m.joint, None);
-        }
+        // The joints are independent: on a pose track they are most of the
+        // pass, and a run has few tracks to spread over the cores.
+        breaks += states
+            .joints
+            .par_iter_mut()
+            .map(|column| smooth::rts_in_place(column, &m.joint, None))
+            .sum::<usize>();
     }
     Piece {
         id: record.id,

@@ -22,7 +22,7 @@
 //! across such a frame, the frames before it are smoothed as if the run
 //! ended there (a *break*).
 
-use crate::numeric::linalg::{cholesky, spd_solve};
+use crate::numeric::linalg::spd_solve;
 use crate::tracker::state::Gaussian;
 use nalgebra::SMatrix;
 
@@ -81,13 +81,86 @@ impl<const N: usize> Linear<N> {
 
     /// The prediction of `g` one step ahead.
     pub fn predict(&self, g: &Gaussian<N>) -> Gaussian<N> {
+        self.predict_from(g, &self.times(&g.cov))
+    }
+
+    /// [`Linear::predict`] of `g` given `fp = F P` (the smoother needs
+    /// that product again for its gain).
+    fn predict_from(&self, g: &Gaussian<N>, fp: &SMatrix<f64, N, N>) -> Gaussian<N> {
         // F P F^T = F (F P)^T, as F P F^T is symmetric.
-        let fp = self.times(&g.cov);
         let fpf = self.times(&fp.transpose());
         Gaussian {
             mean: self.f * g.mean,
             cov: symmetric(fpf + self.q),
         }
+    }
+}
+
+/// A Cholesky factor `L` (`L L^T = A`) in nalgebra's column-major arrays
+/// (`l[column][row]`, only the lower triangle meaningful), and the
+/// reciprocals of its diagonal.
+///
+/// The smoother runs one such factor per joint and frame (25 joints on a
+/// BODY_25 pose): column-oriented loops over fixed-size arrays, which the
+/// compiler unrolls and vectorises, cost a fraction of indexed ones.
+struct Factor<const N: usize> {
+    l: [[f64; N]; N],
+    inv_diag: [f64; N],
+}
+
+impl<const N: usize> Factor<N> {
+    /// The factor of a symmetric `a`; `None` when `a` is not positive
+    /// definite (also for a NaN pivot).
+    fn of(a: &SMatrix<f64, N, N>) -> Option<Factor<N>> {
+        let mut l = a.data.0;
+        let mut inv_diag = [0.0; N];
+        for j in 0..N {
+            for k in 0..j {
+                let ljk = l[k][j];
+                for i in j..N {
+                    l[j][i] -= l[k][i] * ljk;
+                }
+            }
+            let d = l[j][j];
+            if d.is_nan() || d <= 0.0 {
+                return None;
+            }
+            let r = 1.0 / d.sqrt();
+            inv_diag[j] = r;
+            for i in j..N {
+                l[j][i] *= r;
+            }
+        }
+        Some(Factor { l, inv_diag })
+    }
+
+    /// `A^-1 b` in place: forward substitution with `L`, back substitution
+    /// with `L^T`.
+    fn solve(&self, x: &mut [f64; N]) {
+        let l = &self.l;
+        for k in 0..N {
+            x[k] *= self.inv_diag[k];
+            let xk = x[k];
+            for i in k + 1..N {
+                x[i] -= l[k][i] * xk;
+            }
+        }
+        for i in (0..N).rev() {
+            let mut s = x[i];
+            for k in i + 1..N {
+                s -= l[i][k] * x[k];
+            }
+            x[i] = s * self.inv_diag[i];
+        }
+    }
+
+    /// `A^-1 B`, column by column.
+    fn solve_columns(&self, b: &SMatrix<f64, N, N>) -> SMatrix<f64, N, N> {
+        let mut x = *b;
+        for column in x.data.0.iter_mut() {
+            self.solve(column);
+        }
+        x
     }
 }
 
@@ -108,7 +181,7 @@ pub fn is_update_of<const N: usize>(
     for i in 0..N {
         d[(i, i)] += BELOW_SLACK * predicted[(i, i)].abs() + f64::MIN_POSITIVE;
     }
-    cholesky(&d).is_some()
+    Factor::of(&d).is_some()
 }
 
 /// The smoothed Gaussians of `filtered` (consecutive frames, each the
@@ -162,8 +235,10 @@ pub fn rts_in_place<const N: usize>(
     // The filtered covariance of frame k + 1, kept before it is smoothed.
     let mut next_filtered = last.cov;
     for k in (0..chain.len() - 1).rev() {
-        let now = chain[k].clone();
-        let mut pred = model.predict(&now);
+        let (head, tail) = chain.split_at_mut(k + 1);
+        let (now, next) = (&mut head[k], &tail[0]);
+        let fp = model.times(&now.cov);
+        let mut pred = model.predict_from(now, &fp);
         let mut fits = is_update_of(&next_filtered, &pred.cov);
         if let Some(jump) = jump {
             for _ in 0..MAX_JUMPS {
@@ -176,18 +251,14 @@ pub fn rts_in_place<const N: usize>(
         }
         next_filtered = now.cov;
         // C^T = P_p^-1 (F P_k), as P_p and P_k are symmetric.
-        let gain_t = fits
-            .then(|| spd_solve(&pred.cov, &model.times(&now.cov)))
-            .flatten();
-        let Some(gain_t) = gain_t else {
+        let factor = fits.then(|| Factor::of(&pred.cov)).flatten();
+        let Some(factor) = factor else {
             breaks += 1;
             continue;
         };
-        let gain = gain_t.transpose();
-        let next = &chain[k + 1];
-        let mean = now.mean + gain * (next.mean - pred.mean);
-        let cov = symmetric(now.cov + gain * (next.cov - pred.cov) * gain_t);
-        chain[k] = Gaussian { mean, cov };
+        let gain_t = factor.solve_columns(&fp);
+        now.mean += gain_t.tr_mul(&(next.mean - pred.mean));
+        now.cov = symmetric(now.cov + gain_t.tr_mul(&((next.cov - pred.cov) * gain_t)));
     }
     breaks
 }
