@@ -115,20 +115,22 @@ impl<const N: usize> Factor<N> {
         let mut l = a.data.0;
         let mut inv_diag = [0.0; N];
         for j in 0..N {
-            for k in 0..j {
-                let ljk = l[k][j];
-                for i in j..N {
-                    l[j][i] -= l[k][i] * ljk;
+            let (done, rest) = l.split_at_mut(j);
+            let column = &mut rest[0];
+            for earlier in done.iter() {
+                let ljk = earlier[j];
+                for (v, e) in column[j..].iter_mut().zip(&earlier[j..]) {
+                    *v -= e * ljk;
                 }
             }
-            let d = l[j][j];
+            let d = column[j];
             if d.is_nan() || d <= 0.0 {
                 return None;
             }
             let r = 1.0 / d.sqrt();
             inv_diag[j] = r;
-            for i in j..N {
-                l[j][i] *= r;
+            for v in &mut column[j..] {
+                *v *= r;
             }
         }
         Some(Factor { l, inv_diag })
