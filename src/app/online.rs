@@ -126,7 +126,10 @@ mod tests {
     #[test]
     fn stepping_gives_the_batch_runs_estimates_and_refuses_going_back() {
         let over = ["simulation.frames=40".to_string()];
-        let cfg = crate::app::demo::default_config(&over).unwrap();
+        let mut cfg = crate::app::demo::default_config(&over).unwrap();
+        // The stepper is causal: it equals the run without the batch pass
+        // (which writes square footprints by default, docs/batch.md).
+        cfg.output.batch = false;
         let (cameras, frames) = source::simulated_frames(&cfg).unwrap();
         let frames: Vec<Frame> = frames.map(|f| f.unwrap()).collect();
         let (batch, _) = pipeline::track_rows(&cfg, cameras, frames.clone()).unwrap();

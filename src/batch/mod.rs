@@ -56,6 +56,9 @@ pub struct BatchParams {
     pub bones: bool,
     /// Hold each person's size (the median half-axes) in every frame.
     pub keep_size: bool,
+    /// Write every box with a square footprint: both horizontal half-axes
+    /// the geometric mean of the two.
+    pub square_footprint: bool,
     /// Write joints the online output withheld where they are placed
     /// within `fill_std`.
     pub fill_joints: bool,
@@ -85,6 +88,7 @@ impl BatchParams {
             || self.smooth_boxes
             || self.bones
             || self.keep_size
+            || self.square_footprint
             || self.fill_joints
             || self.fill_gaps
             || self.stitch
@@ -415,10 +419,13 @@ fn emit(chain: &[usize], pieces: &[Piece], p: &BatchParams, m: &Models) -> Emitt
         .map(|r| {
             let (keypoints, filled) =
                 joints_of(r, bones.as_ref().map(|(t, b)| (*t, b.as_slice())), p);
-            let e = match &size {
+            let mut e = match &size {
                 Some(m) => estimate(id, &shape::keep_size(r.kin(), m, p.size_std), keypoints),
                 None => estimate(id, r.kin(), keypoints),
             };
+            if p.square_footprint {
+                shape::square_footprint(&mut e.half);
+            }
             ((r.tick, e), filled)
         })
         .collect();
@@ -589,6 +596,7 @@ mod tests {
             smooth_boxes: true,
             bones: true,
             keep_size: true,
+            square_footprint: true,
             fill_joints: true,
             fill_gaps: true,
             stitch: true,
@@ -693,6 +701,7 @@ mod tests {
             smooth_boxes: false,
             bones: false,
             keep_size: false,
+            square_footprint: false,
             fill_joints: false,
             fill_gaps: false,
             stitch: false,

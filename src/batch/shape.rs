@@ -69,6 +69,20 @@ pub fn keep_size(
     }
 }
 
+/// Makes the footprint of the half-axes `half` (x, y, z) square: both
+/// horizontal half-axes become their geometric mean (the mean of the log
+/// half-axes the tracker tracks), which keeps the footprint's area.
+///
+/// A box is axis-aligned in the world, and a person's heading has no
+/// preferred world axis, so the extents along x and y measure the same
+/// thing; the tracker's boxes differ between the two through the cameras'
+/// geometry, not the person (CMC1: 0.53 and 0.33 m on average, for every
+/// person, whichever way they walk).
+pub fn square_footprint(half: &mut [f64; 3]) {
+    let side = (half[0] * half[1]).sqrt();
+    (half[0], half[1]) = (side, side);
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -83,6 +97,14 @@ mod tests {
         cov[(CENTRE + 2, SHAPE + 2)] = 0.008;
         cov[(SHAPE + 2, CENTRE + 2)] = 0.008;
         Gaussian { mean, cov }
+    }
+
+    #[test]
+    fn a_square_footprint_keeps_the_area_and_the_height() {
+        let mut h = [0.5, 0.32, 0.9];
+        square_footprint(&mut h);
+        assert!((h[0] - 0.4).abs() < 1e-12 && h[0] == h[1], "{h:?}");
+        assert_eq!(h[2], 0.9);
     }
 
     #[test]

@@ -76,7 +76,7 @@ fn every_part_off_writes_the_online_output_byte_for_byte() {
     let mut cfg = config("cmc1");
     let o = &mut cfg.output;
     (o.smooth, o.smooth_boxes, o.bones) = (false, false, false);
-    o.keep_size = false;
+    (o.keep_size, o.square_footprint) = (false, false);
     (o.fill_joints, o.fill_gaps, o.stitch) = (false, false, false);
     assert!(cfg.output.batch_params(cfg.tracker.fps).is_none());
     run(&cfg, &dir, true);
@@ -140,36 +140,44 @@ fn the_batch_pass_keeps_every_online_row_and_moves_it_little() {
     std::fs::remove_dir_all(dir).ok();
 }
 
-/// CMC1 and CMC2 against ground truth, the box parts on: the smoothed
-/// tracks and sizes bring
-/// OSPA(2) down (online 0.296 and 0.290; batch measured 0.279 and 0.278)
-/// and keep MOTA / IDF1 (CMC1 99.39 / 99.70 online and batch; CMC2 99.04 /
-/// 99.52 online, 99.23 / 99.61 batch).
+/// CMC1 and CMC2 against ground truth, with the defaults and with the box
+/// parts on: OSPA(2) at most issue 23's 0.25 (online 0.296 and 0.290;
+/// defaults measured 0.241 and 0.231, the square footprint's doing; box
+/// parts on 0.238 and 0.224), MOTA / IDF1 kept (CMC1 99.39 / 99.70 online
+/// and batch; CMC2 99.04 / 99.52 online and defaults, 99.23 / 99.61 with
+/// the box parts on).
 #[test]
 fn batch_cmc_lowers_ospa_and_keeps_mota_and_idf1() {
     let test = "batch_cmc_lowers_ospa_and_keeps_mota_and_idf1";
-    let floors = [("CMC1", 0.285, 99.39, 99.70), ("CMC2", 0.285, 99.0, 99.5)];
-    for (seq, ospa, mota, idf1) in floors {
+    let floors = [("CMC1", 99.39, 99.70), ("CMC2", 99.0, 99.5)];
+    for (seq, mota, idf1) in floors {
         let Some(gt) = shared(&format!("data/cmc/{seq}/gt_world.txt"), test) else {
             return;
         };
-        let dir = temp(seq);
-        let mut cfg = config(&seq.to_lowercase());
-        all_on(&mut cfg);
-        run(&cfg, &dir, true);
         let gt = mot::read_boxes(&gt).unwrap();
-        let est = mot::read_boxes(&dir.join("batch_tracks.csv")).unwrap();
-        let s = mot::evaluate(&gt, &est, mot::Distance::Giou, 0.5);
-        eprintln!("{seq} batch:\n{}", mot::format_table(&s));
-        assert!(s.ospa2 <= ospa, "{seq}: OSPA(2) {}", s.ospa2);
-        // As the table prints them (CMC1's IDF1 is 99.696).
-        let two = |v: f64| (v * 100.0).round() / 100.0;
-        assert!(
-            two(s.mota) >= mota && two(s.idf1) >= idf1,
-            "{seq}: MOTA {} IDF1 {}",
-            s.mota,
-            s.idf1
-        );
+        let dir = temp(seq);
+        for box_parts in [false, true] {
+            let mut cfg = config(&seq.to_lowercase());
+            if box_parts {
+                all_on(&mut cfg);
+            }
+            run(&cfg, &dir, true);
+            let est = mot::read_boxes(&dir.join("batch_tracks.csv")).unwrap();
+            let s = mot::evaluate(&gt, &est, mot::Distance::Giou, 0.5);
+            eprintln!(
+                "{seq} batch (box parts {box_parts}):\n{}",
+                mot::format_table(&s)
+            );
+            assert!(s.ospa2 <= 0.25, "{seq} {box_parts}: OSPA(2) {}", s.ospa2);
+            // As the table prints them (CMC1's IDF1 is 99.696).
+            let two = |v: f64| (v * 100.0).round() / 100.0;
+            assert!(
+                two(s.mota) >= mota && two(s.idf1) >= idf1,
+                "{seq} {box_parts}: MOTA {} IDF1 {}",
+                s.mota,
+                s.idf1
+            );
+        }
         std::fs::remove_dir_all(dir).ok();
     }
 }
@@ -236,10 +244,10 @@ fn batch_shelf_poses_are_better_and_their_flags_honest() {
 
 /// The default batch pass with Faster R-CNN boxes, where the online
 /// tracker swaps identities (CMC2: 83 switches): MOTA and IDF1 under both
-/// protocols are not below the online output's (measured equal: CMC1
-/// 96.34 / 98.20, CMC2 76.54 / 47.23 GIoU and 84.34 / 59.03 ground; with
-/// the box parts on CMC1 fell to 96.04 / 98.06 and CMC2 ground to 83.86 /
-/// 58.55).
+/// protocols are not below the online output's (measured: CMC1 96.34 /
+/// 98.20 both; CMC2 GIoU 76.54 / 47.23 online, 77.02 / 47.85 batch, the
+/// square footprint's doing; CMC2 ground 84.34 / 59.03 both; with the box
+/// parts on CMC1 fell to 96.04 / 98.06 and CMC2 ground to 83.86 / 58.55).
 #[test]
 fn batch_defaults_cost_no_accuracy_with_frcnn_boxes() {
     let test = "batch_defaults_cost_no_accuracy_with_frcnn_boxes";

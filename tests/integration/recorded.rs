@@ -13,7 +13,8 @@
 //!   decision): the online output, with the batch pass off; and
 //!   `data/golden/cmcN_batch_tracks.csv`, what `track run` writes with
 //!   every part of the batch pass on (docs/batch.md; by default the box
-//!   parts are off and a boxes-only run writes the online output). A change that alters the tracker's output on purpose
+//!   parts but the square footprint are off, so a boxes-only run writes
+//!   the online centres). A change that alters the tracker's output on purpose
 //!   rewrites them with `TRACK_BLESS=1 cargo test recorded` and says why in
 //!   its commit.
 

@@ -60,6 +60,11 @@ pub struct OutputConfig {
     /// (docs/batch.md).
     #[serde(default)]
     pub keep_size: bool,
+    /// Batch pass: write every box with a square footprint (both
+    /// horizontal half-axes the geometric mean of the two, the footprint's
+    /// area kept). Default true (docs/batch.md).
+    #[serde(default = "yes")]
+    pub square_footprint: bool,
     /// Batch pass: write joints the online output withheld where they are
     /// placed within `fill_std`, with `observed` 0. Default true.
     #[serde(default = "yes")]
@@ -107,6 +112,7 @@ impl Default for OutputConfig {
             smooth_boxes: false,
             bones: true,
             keep_size: false,
+            square_footprint: true,
             fill_joints: true,
             fill_gaps: false,
             stitch: true,
@@ -151,6 +157,7 @@ impl OutputConfig {
             smooth_boxes: self.smooth_boxes,
             bones: self.bones,
             keep_size: self.keep_size,
+            square_footprint: self.square_footprint,
             fill_joints: self.fill_joints,
             fill_gaps: self.fill_gaps,
             stitch: self.stitch,

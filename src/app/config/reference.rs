@@ -412,6 +412,13 @@ const OUTPUT: &[Key] = &[
         doc: r##"Batch pass: each person's size (the median of the smoothed half-axes over the track) as a measurement of every frame's shape with std `size_std`, except where the frame's shape differs beyond chance (a fall, a crouch). Off by default: it costs MOTA on CMC2 with Faster R-CNN boxes under the ground protocol (`docs/batch.md`)."##,
     },
     Key {
+        key: "square_footprint",
+        default: r##"true"##,
+        note: r##""##,
+        valid: r##""##,
+        doc: r##"Batch pass: write every box with a square footprint, both horizontal half-axes the geometric mean of the two (the footprint's area kept). A box is axis-aligned in the world, and a person's heading has no preferred world axis; the tracker's boxes come out longer along one axis than the other through the cameras' geometry (CMC1: half-axes 0.53 and 0.33 m on average). On CMC1/CMC2 it lowers OSPA(2) under the GIoU distance with FairMOT and Faster R-CNN boxes and changes nothing under the ground distance (`docs/batch.md`)."##,
+    },
+    Key {
         key: "fill_joints",
         default: r##"true"##,
         note: r##""##,
