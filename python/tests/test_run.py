@@ -37,7 +37,8 @@ def assert_tracks_equal(table, path, tol=1e-4):
 
 
 def test_cmc1_equals_the_golden_tracks():
-    res = track.run(CMC1, outputs=False)
+    # The golden file is the online output (docs/batch.md).
+    res = track.run(CMC1, set={"output.batch": False}, outputs=False)
     assert res.tracks.columns == track.TRACK_COLUMNS
     assert res.tracks["frame"].dtype == np.int64
     assert res.tracks["x"].dtype == np.float64

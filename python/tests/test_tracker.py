@@ -39,7 +39,9 @@ def test_stepping_cmc1_from_det_files_gives_the_runs_tracks():
     assert tracker.camera_names == ["Cam_1", "Cam_2", "Cam_3", "Cam_4"]
     assert tracker.keypoint_count == 0
     rows, poses = step_all(tracker, cmc1_frames(tracker.camera_names))
-    res = track.run(CMC1, outputs=False)
+    # The stepped tracker is online: the run without its batch pass (whose
+    # boxes have square footprints by default).
+    res = track.run(CMC1, set={"output.batch": False}, outputs=False)
     expected = res.tracks.array()
     assert rows.shape == expected.shape
     np.testing.assert_array_equal(rows[:, :2], expected[:, :2])

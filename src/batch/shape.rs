@@ -79,7 +79,8 @@ pub fn keep_size(
 /// geometry, not the person (CMC1: 0.53 and 0.33 m on average, for every
 /// person, whichever way they walk).
 pub fn square_footprint(half: &mut [f64; 3]) {
-    let side = (half[0] * half[1]).sqrt();
+    // Not sqrt(a b): the product of two accepted half-axes can overflow.
+    let side = half[0].sqrt() * half[1].sqrt();
     (half[0], half[1]) = (side, side);
 }
 
@@ -105,6 +106,9 @@ mod tests {
         square_footprint(&mut h);
         assert!((h[0] - 0.4).abs() < 1e-12 && h[0] == h[1], "{h:?}");
         assert_eq!(h[2], 0.9);
+        let mut huge = [1e300, 1e300, 1e300];
+        square_footprint(&mut huge);
+        assert!(huge.iter().all(|v| v.is_finite()), "{huge:?}");
     }
 
     #[test]
