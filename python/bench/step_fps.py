@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import statistics
 import subprocess
@@ -83,9 +84,15 @@ def main():
                 rust.append(rust_fps(args.track, config, tmp))
                 py.append(python_fps(config, frames))
             r, p = statistics.median(rust), statistics.median(py)
+            # Each round's two runs are seconds apart: their ratio suffers
+            # less from the machine's changing load than the medians do.
+            paired = statistics.median(q / s for q, s in zip(py, rust))
             print(f"{name}: {len(frames)} frames; Rust tracker {r:.0f} frames/s "
                   f"(best {max(rust):.0f}), Python Tracker.step {p:.0f} frames/s "
-                  f"(best {max(py):.0f}): {100 * (p / r - 1):+.1f} % (medians of {args.rounds})")
+                  f"(best {max(py):.0f}): {100 * (p / r - 1):+.1f} % (medians of {args.rounds}), "
+                  f"{100 * (max(py) / max(rust) - 1):+.1f} % (best), "
+                  f"{100 * (paired - 1):+.1f} % (median of the rounds' ratios); "
+                  f"load average {os.getloadavg()[0]:.1f}")
 
 
 if __name__ == "__main__":

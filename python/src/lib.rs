@@ -19,10 +19,14 @@
 use std::panic::AssertUnwindSafe;
 use std::path::{Path, PathBuf};
 
-use numpy::ndarray::{Array1, Array2, Array3, ArrayViewD};
-use numpy::{AllowTypeChange, IntoPyArray, PyArray2, PyArray3, PyArrayLikeDyn};
+use numpy::ndarray::{Array1, Dimension, IntoDimension};
+use numpy::{
+    Element, IntoPyArray, PyArray, PyArray2, PyArray3, PyArrayDyn, PyArrayMethods,
+    PyReadonlyArrayDyn, PyUntypedArrayMethods,
+};
 use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
+use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyBool, PyDict, PyList, PyString, PyTuple};
 
 use track::app::config::Config;
@@ -225,14 +229,30 @@ fn to_python<'py>(py: Python<'py>, v: &impl serde::Serialize) -> PyResult<Bound<
     loads(py, &text)
 }
 
-/// A numpy array of any shape, as `f64`, from anything `numpy.asarray`
-/// takes; `what` names it in errors.
-fn float_array<'py>(
+/// `v` as a C-contiguous numpy array of `T`: `v` itself when it already is
+/// one (no copy, no Python call), else `numpy.ascontiguousarray(v, dtype)`
+/// of anything numpy takes (lists, other dtypes, strided views); `what`
+/// names it in errors. The read borrow keeps other Rust code from writing
+/// the array while its numbers are read.
+fn numbers<'py, T: Element>(
     v: &Bound<'py, PyAny>,
-    what: &str,
-) -> PyResult<PyArrayLikeDyn<'py, f64, AllowTypeChange>> {
-    v.extract()
-        .map_err(|e: PyErr| bad(what, format!("not an array of numbers ({e})")))
+    what: impl Fn() -> String,
+) -> PyResult<PyReadonlyArrayDyn<'py, T>> {
+    let py = v.py();
+    let array = match v.cast::<PyArrayDyn<T>>() {
+        Ok(a) if a.is_c_contiguous() => a.clone(),
+        _ => {
+            static CONTIGUOUS: PyOnceLock<Py<PyAny>> = PyOnceLock::new();
+            CONTIGUOUS
+                .import(py, "numpy", "ascontiguousarray")?
+                .call1((v, numpy::dtype::<T>(py)))
+                .and_then(|a| Ok(a.cast_into::<PyArrayDyn<T>>()?))
+                .map_err(|e| bad(&what(), format!("not an array of numbers ({e})")))?
+        }
+    };
+    array
+        .try_readonly()
+        .map_err(|e| bad(&what(), format!("cannot be read ({e})")))
 }
 
 /// The tracks (and poses) of a run, column by column, as `track run`
@@ -439,7 +459,7 @@ impl Source {
         if let Ok(p) = v.extract::<PathBuf>() {
             return Ok(Source::Path(p));
         }
-        let a = float_array(v, what)?;
+        let a = numbers::<f64>(v, || what.to_string())?;
         let a = a.as_array();
         match a.shape() {
             [_, w] if widths.contains(w) => {}
@@ -567,8 +587,11 @@ thread_local! {
 #[pyclass(module = "track", name = "Tracker")]
 struct PyTracker {
     online: Online,
-
     frames: MemoryFrames,
+    /// Camera name (a Python `str`) to calibration index: a `detections`
+    /// key is looked up by its own cached hash, without making a Rust
+    /// string of it.
+    index: Py<PyDict>,
     /// Joints per pose (0: boxes only).
     joints: usize,
     /// The estimates of the last step.
@@ -578,115 +601,196 @@ struct PyTracker {
 }
 
 impl PyTracker {
-    fn of_config(cfg: &Config) -> PyResult<PyTracker> {
+    fn of_config(py: Python<'_>, cfg: &Config) -> PyResult<PyTracker> {
         let online = Online::from_config(cfg, Path::new(STEP)).map_err(py_error)?;
         let frames = MemoryFrames::new(online.tracker().cameras(), Path::new(STEP));
+        let index = PyDict::new(py);
+        for (c, name) in frames.names().iter().enumerate() {
+            index.set_item(name, c)?;
+        }
         Ok(PyTracker {
             joints: cfg.detections.keypoints.count().unwrap_or(0),
-
             online,
             frames,
+            index: index.unbind(),
             last: Vec::new(),
             broken: None,
         })
     }
 
-    /// The detections of one camera from its boxes, keypoints and
-    /// embeddings arrays.
-    fn camera_detections(
-        name: &str,
-        boxes: &Bound<'_, PyAny>,
-        keypoints: Option<&Bound<'_, PyAny>>,
-        embeddings: Option<&Bound<'_, PyAny>>,
-    ) -> PyResult<Vec<Detection>> {
-        let what = format!("detections[{name:?}]");
-        let b = float_array(boxes, &what)?;
-        let b = b.as_array();
-        let n = match b.shape() {
-            [n, 4 | 5] => *n,
-            s if s.contains(&0) && s.len() <= 2 => 0,
-            s => {
-                return Err(bad(
-                    &what,
-                    format!(
-                        "expected an (N, 5) array of left, top, width, height, score (pixels), got shape {s:?}"
-                    ),
-                ))
-            }
-        };
-        let mut dets: Vec<Detection> = (0..n)
-            .map(|i| {
-                let r = b.index_axis(numpy::ndarray::Axis(0), i);
-                Detection {
-                    bbox: [r[0], r[1], r[2], r[3]],
-                    // As in the native JSON Lines: no score is score 1.
-                    score: if r.len() == 5 { r[4] } else { 1.0 },
-                    keypoints: Vec::new(),
-                    embedding: Vec::new(),
-                }
-            })
-            .collect();
-        if let Some(k) = keypoints {
-            let what = format!("keypoints[{name:?}]");
-            let k = float_array(k, &what)?;
-            let k = k.as_array();
-            fill_rows(&k, n, 3, &what, "x, y, score", &mut dets, |d, row| {
-                d.keypoints = row.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
-            })?;
+    /// The calibration index of the camera that `key` of the dict `what`
+    /// names, or the error naming the known cameras.
+    fn camera(&self, key: &Bound<'_, PyAny>, what: &str) -> PyResult<usize> {
+        if let Some(c) = self.index.bind(key.py()).get_item(key)? {
+            return c.extract();
         }
-        if let Some(e) = embeddings {
-            let what = format!("embeddings[{name:?}]");
-            let e = float_array(e, &what)?;
-            let e = e.as_array();
-            fill_rows(&e, n, 0, &what, "values", &mut dets, |d, row| {
-                d.embedding = row.iter().map(|&v| v as f32).collect();
-            })?;
-        }
-        Ok(dets)
+        let name: String = key
+            .extract()
+            .map_err(|_| bad(what, "the keys are camera names (str)"))?;
+        self.frames.camera(&name).map_err(py_error)
     }
 }
 
-/// Hands row `i` of `a` (flattened) to `set(dets[i], row)`: `a` has `n`
-/// rows, and with `last > 0` the shape `(n, K, last)`, else `(n, D)`.
-fn fill_rows(
-    a: &ArrayViewD<'_, f64>,
+/// Names the entry `key` of the argument `dict` in errors:
+/// `detections["Cam_1"]`.
+fn entry(dict: &str, key: &Bound<'_, PyAny>) -> String {
+    match key.extract::<String>() {
+        Ok(name) => format!("{dict}[{name:?}]"),
+        Err(_) => format!("{dict}[{key}]"),
+    }
+}
+
+/// `d[key]`, with `None` for a missing key and for a `None` value.
+fn item<'py>(
+    d: Option<&Bound<'py, PyDict>>,
+    key: &Bound<'py, PyAny>,
+) -> PyResult<Option<Bound<'py, PyAny>>> {
+    Ok(d.map(|d| d.get_item(key))
+        .transpose()?
+        .flatten()
+        .filter(|v| !v.is_none()))
+}
+
+/// An array's numbers, one row of `width` per box.
+struct Rows<'a, T> {
+    values: &'a [T],
+    width: usize,
+}
+
+impl<'a, T> Rows<'a, T> {
+    /// Row `i`.
+    fn row(&self, i: usize) -> &'a [T] {
+        &self.values[i * self.width..(i + 1) * self.width]
+    }
+}
+
+/// The rows of `a` (C-contiguous): `n` of them, with the shape `(n, K,
+/// last)` when `last > 0`, else `(n, D)`; an empty array of any shape when
+/// `n` is 0. `what` and `columns` name the array and its numbers in errors.
+fn rows<'a, T: Element>(
+    a: &'a PyReadonlyArrayDyn<'_, T>,
     n: usize,
     last: usize,
-    what: &str,
+    what: impl Fn() -> String,
     columns: &str,
-    dets: &mut [Detection],
-    set: impl Fn(&mut Detection, &[f64]),
-) -> PyResult<()> {
-    let ok = match (a.shape(), last) {
+) -> PyResult<Rows<'a, T>> {
+    let shape = a.shape();
+    let ok = match (shape, last) {
         ([m, _, l], l2) if l2 > 0 => *m == n && *l == l2,
         ([m, _], 0) => *m == n,
         (s, _) => n == 0 && s.contains(&0),
     };
     if !ok {
-        let shape = if last > 0 {
+        let expected = if last > 0 {
             format!("(N, K, {last})")
         } else {
             "(N, D)".to_string()
         };
         return Err(bad(
-            what,
+            &what(),
             format!(
-                "expected a {shape} array of {columns} with N = {n} (one row per box), got shape {:?}",
-                a.shape()
+                "expected a {expected} array of {columns} with N = {n} (one row per box), got shape {shape:?}"
             ),
         ));
     }
-    for (i, d) in dets.iter_mut().enumerate() {
-        let row: Vec<f64> = a
-            .index_axis(numpy::ndarray::Axis(0), i)
-            .iter()
-            .copied()
-            .collect();
-        set(d, &row);
-    }
-    Ok(())
+    let values = a
+        .as_slice()
+        .map_err(|e| PyRuntimeError::new_err(format!("internal error: {e}")))?;
+    Ok(Rows {
+        values,
+        width: values.len().checked_div(n).unwrap_or(0),
+    })
 }
 
+/// An embeddings array as it came: float32 as it is, anything else as
+/// float64 (the detection keeps float32).
+enum Embeddings<'py> {
+    F32(PyReadonlyArrayDyn<'py, f32>),
+    F64(PyReadonlyArrayDyn<'py, f64>),
+}
+
+/// The detections of one camera (the dicts' entry `key`) from its boxes,
+/// keypoints and embeddings, read straight from the arrays' memory.
+fn camera_detections(
+    key: &Bound<'_, PyAny>,
+    boxes: &Bound<'_, PyAny>,
+    keypoints: Option<&Bound<'_, PyAny>>,
+    embeddings: Option<&Bound<'_, PyAny>>,
+) -> PyResult<Vec<Detection>> {
+    let b = numbers::<f64>(boxes, || entry("detections", key))?;
+    let (n, width) = match b.shape() {
+        [n, w @ (4 | 5)] => (*n, *w),
+        s if s.contains(&0) && s.len() <= 2 => (0, 5),
+        s => {
+            return Err(bad(
+                &entry("detections", key),
+                format!(
+                    "expected an (N, 5) array of left, top, width, height, score (pixels), got shape {s:?}"
+                ),
+            ))
+        }
+    };
+    let b = b
+        .as_slice()
+        .map_err(|e| PyRuntimeError::new_err(format!("internal error: {e}")))?;
+    let k = keypoints
+        .map(|k| numbers::<f64>(k, || entry("keypoints", key)))
+        .transpose()?;
+    let k = k
+        .as_ref()
+        .map(|k| rows(k, n, 3, || entry("keypoints", key), "x, y, score"))
+        .transpose()?;
+    let e = embeddings
+        .map(|e| match e.cast::<PyArrayDyn<f32>>() {
+            Ok(a) if a.is_c_contiguous() => {
+                numbers::<f32>(e, || entry("embeddings", key)).map(Embeddings::F32)
+            }
+            _ => numbers::<f64>(e, || entry("embeddings", key)).map(Embeddings::F64),
+        })
+        .transpose()?;
+    let what = || entry("embeddings", key);
+    let (e32, e64) = match &e {
+        Some(Embeddings::F32(a)) => (Some(rows(a, n, 0, what, "values")?), None),
+        Some(Embeddings::F64(a)) => (None, Some(rows(a, n, 0, what, "values")?)),
+        None => (None, None),
+    };
+    Ok(b.chunks_exact(width.max(1))
+        .take(n)
+        .enumerate()
+        .map(|(i, r)| Detection {
+            bbox: [r[0], r[1], r[2], r[3]],
+            // As in the native JSON Lines: no score is score 1.
+            score: if width == 5 { r[4] } else { 1.0 },
+            keypoints: k.as_ref().map_or_else(Vec::new, |k| {
+                k.row(i)
+                    .chunks_exact(3)
+                    .map(|c| [c[0], c[1], c[2]])
+                    .collect()
+            }),
+            embedding: match (&e32, &e64) {
+                (Some(e), _) => e.row(i).to_vec(),
+                (_, Some(e)) => e.row(i).iter().map(|&v| v as f32).collect(),
+                _ => Vec::new(),
+            },
+        })
+        .collect())
+}
+
+/// A new float64 array of shape `dims`, its numbers written by `fill` in
+/// C order.
+fn filled<'py, D: Dimension>(
+    py: Python<'py>,
+    dims: impl IntoDimension<Dim = D>,
+    fill: impl FnOnce(&mut [f64]),
+) -> PyResult<Bound<'py, PyArray<f64, D>>> {
+    let a = PyArray::<f64, D>::zeros(py, dims, false);
+    // SAFETY: the array was made just now and nothing else refers to it
+    // yet, so this is the only view of its memory.
+    let values = unsafe { a.as_slice_mut() }
+        .map_err(|e| PyRuntimeError::new_err(format!("internal error: {e}")))?;
+    fill(values);
+    Ok(a)
+}
 #[pymethods]
 impl PyTracker {
     /// A tracker over the cameras of the calibration file `cameras` (any
@@ -696,13 +800,17 @@ impl PyTracker {
     /// (`[output]`, `[simulation]`, `detections.paths`) are refused.
     #[new]
     #[pyo3(signature = (cameras, params=None))]
-    fn new(cameras: PathBuf, params: Option<&Bound<'_, PyDict>>) -> PyResult<PyTracker> {
+    fn new(
+        py: Python<'_>,
+        cameras: PathBuf,
+        params: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<PyTracker> {
         let table = match params {
             Some(d) => toml_table(d, "")?,
             None => toml::Table::new(),
         };
         let cfg = Config::for_tracker(&cameras, table, Path::new(PARAMS)).map_err(py_error)?;
-        PyTracker::of_config(&cfg)
+        PyTracker::of_config(py, &cfg)
     }
 
     /// The tracker of the config file `config`, with `set` overrides as
@@ -711,12 +819,16 @@ impl PyTracker {
     /// used.
     #[staticmethod]
     #[pyo3(signature = (config, set=None))]
-    fn from_config(config: PathBuf, set: Option<&Bound<'_, PyAny>>) -> PyResult<PyTracker> {
+    fn from_config(
+        py: Python<'_>,
+        config: PathBuf,
+        set: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<PyTracker> {
         let overrides = overrides(set)?;
         let cfg = Config::load_with(&config, &overrides).map_err(py_error)?;
         // With `[simulation]`, the simulator's keypoint convention, as a
         // run of the config tracks it.
-        PyTracker::of_config(&track::app::source::tracked_config(&cfg))
+        PyTracker::of_config(py, &track::app::source::tracked_config(&cfg))
     }
 
     /// Camera names, in calibration order.
@@ -760,36 +872,23 @@ impl PyTracker {
         }
         let mut views: Vec<Option<Vec<Detection>>> = vec![None; self.frames.names().len()];
         for (k, v) in detections.iter() {
-            let name: String = k
-                .extract()
-                .map_err(|_| bad("detections", "the keys are camera names (str)"))?;
-            let c = self.frames.camera(&name).map_err(py_error)?;
+            let c = self.camera(&k, "detections")?;
             if v.is_none() {
                 continue;
             }
-            let part = |d: Option<&Bound<'py, PyDict>>| -> PyResult<Option<Bound<'py, PyAny>>> {
-                d.map(|d| d.get_item(&name))
-                    .transpose()
-                    .map(Option::flatten)
-            };
-            let (kp, emb) = (part(keypoints)?, part(embeddings)?);
-            views[c] = Some(PyTracker::camera_detections(
-                &name,
-                &v,
-                kp.as_ref().filter(|k| !k.is_none()),
-                emb.as_ref().filter(|e| !e.is_none()),
-            )?);
+            let (kp, emb) = (item(keypoints, &k)?, item(embeddings, &k)?);
+            views[c] = Some(camera_detections(&k, &v, kp.as_ref(), emb.as_ref())?);
         }
         for (what, extra) in [("keypoints", keypoints), ("embeddings", embeddings)] {
             for (k, v) in extra.into_iter().flat_map(|d| d.iter()) {
-                let name: String = k
-                    .extract()
-                    .map_err(|_| bad(what, "the keys are camera names (str)"))?;
-                let c = self.frames.camera(&name).map_err(py_error)?;
+                let c = self.camera(&k, what)?;
                 if views[c].is_none() && !v.is_none() {
                     return Err(bad(
                         what,
-                        format!("camera `{name}` has no boxes in `detections` (it is off)"),
+                        format!(
+                            "camera `{}` has no boxes in `detections` (it is off)",
+                            self.frames.names()[c]
+                        ),
                     ));
                 }
             }
@@ -814,15 +913,13 @@ impl PyTracker {
                 return Err(e);
             }
         }
-        let mut data = Vec::with_capacity(self.last.len() * 7);
-        for t in &self.last {
-            data.push(t.id as f64);
-            data.extend_from_slice(&t.centre);
-            data.extend_from_slice(&t.half);
-        }
-        let a = Array2::from_shape_vec((self.last.len(), 7), data)
-            .map_err(|e| PyRuntimeError::new_err(format!("internal error: {e}")))?;
-        Ok(a.into_pyarray(py))
+        filled(py, (self.last.len(), 7), |values| {
+            for (row, t) in values.chunks_exact_mut(7).zip(&self.last) {
+                row[0] = t.id as f64;
+                row[1..4].copy_from_slice(&t.centre);
+                row[4..].copy_from_slice(&t.half);
+            }
+        })
     }
 
     /// The poses of the last step's estimates, row for row: an `(M, K, 4)`
@@ -832,35 +929,33 @@ impl PyTracker {
     #[getter]
     fn poses<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray3<f64>>> {
         let k = self.joints;
-        let mut data = Vec::with_capacity(self.last.len() * k * 4);
-        for t in &self.last {
-            for j in 0..k {
-                match t.keypoints.get(j).copied().flatten() {
-                    Some((p, observed)) => {
-                        data.extend_from_slice(&p);
-                        data.push(if observed { 1.0 } else { 0.0 });
-                    }
-                    None => data.extend_from_slice(&[f64::NAN, f64::NAN, f64::NAN, 0.0]),
+        filled(py, (self.last.len(), k, 4), |values| {
+            // Boxes only (k = 0): nothing to write.
+            for (rows, t) in values.chunks_exact_mut(4 * k.max(1)).zip(&self.last) {
+                for (j, row) in rows.chunks_exact_mut(4).enumerate() {
+                    let (p, observed) = t
+                        .keypoints
+                        .get(j)
+                        .copied()
+                        .flatten()
+                        .unwrap_or(([f64::NAN; 3], false));
+                    row[..3].copy_from_slice(&p);
+                    row[3] = if observed { 1.0 } else { 0.0 };
                 }
             }
-        }
-        let a = Array3::from_shape_vec((self.last.len(), k, 4), data)
-            .map_err(|e| PyRuntimeError::new_err(format!("internal error: {e}")))?;
-        Ok(a.into_pyarray(py))
+        })
     }
 
     /// The velocities and centre standard deviations of the last step's
     /// estimates, as an `(M, 6)` array `vx, vy, vz, std_x, std_y, std_z`.
     #[getter]
     fn motion<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let mut data = Vec::with_capacity(self.last.len() * 6);
-        for t in &self.last {
-            data.extend_from_slice(&t.velocity);
-            data.extend_from_slice(&t.centre_std);
-        }
-        let a = Array2::from_shape_vec((self.last.len(), 6), data)
-            .map_err(|e| PyRuntimeError::new_err(format!("internal error: {e}")))?;
-        Ok(a.into_pyarray(py))
+        filled(py, (self.last.len(), 6), |values| {
+            for (row, t) in values.chunks_exact_mut(6).zip(&self.last) {
+                row[..3].copy_from_slice(&t.velocity);
+                row[3..].copy_from_slice(&t.centre_std);
+            }
+        })
     }
 
     /// The run's counters so far (the summary's `stats`).

@@ -155,3 +155,65 @@ def test_bad_params_name_the_key():
         track.Tracker(cams, {"tracker.fps": object()})
     with pytest.raises(FileNotFoundError):
         track.Tracker(ROOT / "no_such_cameras.json")
+
+
+def strided(a):
+    """The same numbers in memory the fast path cannot read as it is: a
+    Fortran-ordered copy, or for 1-D a view of every second element."""
+    return np.asfortranarray(a) if a.ndim > 1 else np.repeat(a, 2)[::2]
+
+
+def test_any_layout_or_dtype_of_the_arrays_gives_the_same_tracks(simulated):
+    """Arrays are read straight from their memory when they are
+    C-contiguous float64 (embeddings: float32); Fortran order, strided
+    views, lists and other dtypes are converted by numpy first. Either way
+    the tracker sees the same numbers."""
+    config = simulated / "config.toml"
+    frames = list(jsonl_frames(simulated / "detections.jsonl"))
+    rng = np.random.default_rng(1)
+    embeddings = [
+        {c: rng.standard_normal((len(b), 16)).astype(np.float32) for c, b in boxes.items()}
+        for _, boxes, _ in frames
+    ]
+    fast, other = track.Tracker.from_config(config), track.Tracker.from_config(config)
+    for (n, boxes, keypoints), emb in zip(frames, embeddings):
+        a = fast.step(n, boxes, keypoints or None, emb)
+        b = other.step(
+            n,
+            {c: strided(x) if k % 2 else x.tolist() for k, (c, x) in enumerate(boxes.items())},
+            {c: strided(x) for c, x in keypoints.items()} or None,
+            {c: x.astype(np.float64) for c, x in emb.items()},
+        )
+        np.testing.assert_array_equal(a, b)
+        np.testing.assert_array_equal(fast.poses, other.poses)
+    assert fast.stats == other.stats
+    assert fast.stats["appearance_same_samples"] > 0
+
+
+@pytest.mark.parametrize(
+    "layout", [lambda a: a, np.asfortranarray, lambda a: a.astype(np.float32), lambda a: a.tolist()]
+)
+def test_each_array_layout_reads_each_row_and_column_where_it_is(layout):
+    """A bad number at row 1, column j of any array is reported there,
+    whichever way the array is read."""
+    tracker = track.Tracker(CMC1_DATA / "cameras.json", {"detections.keypoints": "body25"})
+    boxes = np.array([[100.0, 100.0, 50.0, 150.0, 0.9], [300.0, 100.0, 50.0, 150.0, 0.8]])
+    kp = np.full((2, 25, 3), 0.5)
+    emb = np.ones((2, 8))
+    bad_box = boxes.copy()
+    bad_box[1, 3] = -1.0
+    with pytest.raises(ValueError, match="detection 1: `box`: width 50 and height -1 must"):
+        tracker.step(1, {"Cam_2": layout(bad_box)})
+    bad_score = boxes.copy()
+    bad_score[1, 4] = np.nan
+    with pytest.raises(ValueError, match=r"detection 1: `score` is NaN"):
+        tracker.step(1, {"Cam_2": layout(bad_score)})
+    bad_kp = kp.copy()
+    bad_kp[1, 3, 1] = np.inf
+    with pytest.raises(ValueError, match=r"detection 1: `keypoints`\[3\] is not finite"):
+        tracker.step(1, {"Cam_2": boxes}, {"Cam_2": layout(bad_kp)})
+    bad_emb = emb.copy()
+    bad_emb[1, 5] = np.nan
+    with pytest.raises(ValueError, match="detection 1: embedding entry 5 is NaN"):
+        tracker.step(1, {"Cam_2": boxes}, {"Cam_2": kp}, {"Cam_2": layout(bad_emb)})
+    assert tracker.step(1, {"Cam_2": layout(boxes)}, {"Cam_2": layout(kp)}, {"Cam_2": layout(emb)}).shape[1] == 7
