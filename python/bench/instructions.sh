@@ -27,10 +27,10 @@
 #           is a few dozen instructions a frame (a Python without that
 #           function, e.g. another version, counts 0 here: -100 %)
 #
-# (The whole script stepping minus the whole script only loading is no
-# measure: the load phases of two runs differ by several per cent of
-# `rust` themselves, 5 % on CMC2.)
-# and the overheads (step - rust) / rust and (call - rust) / rust.
+# and the overheads (step - rust) / rust and (call - rust) / rust. (The whole
+# script stepping minus the whole script only loading is no measure: the
+# load phases of two runs differ by several per cent of `rust` themselves,
+# 5 % on CMC2.)
 set -eu
 PY=${1:-python3}
 TRACK=${2:-target/release/track}
