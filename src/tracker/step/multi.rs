@@ -97,8 +97,9 @@ struct Updated {
     assigned: Vec<(usize, u32, f64)>,
     /// Label pairs that may claim the same detection.
     edges: Vec<(u64, u64)>,
-    /// The live tracks of its best hypothesis, as the update saw them.
-    best: Vec<Seen>,
+    /// The live tracks of its best hypothesis, as the update saw them, and
+    /// their predictions.
+    best: Vec<(Track, Seen)>,
 }
 
 impl Tracker {
@@ -143,7 +144,8 @@ impl Tracker {
             best.append(&mut u.best);
         }
         multi.clusters = updated.into_iter().map(|u| u.cluster).collect();
-        self.observe_best(&views, &aside, &best, w.ln_kappa);
+        let (predicted, mut seen): (Vec<Track>, Vec<Seen>) = best.into_iter().unzip();
+        self.observe_best(&views, &aside, predicted, &mut seen, w.ln_kappa);
         self.health.end_frame();
         self.collect_departed(&mut multi, &before);
         self.tracks = best_tracks(&multi);
@@ -273,8 +275,8 @@ impl Tracker {
             .collect();
         let Work {
             cluster,
-            predicted,
-            views: seen,
+            mut predicted,
+            views: mut seen,
         } = work;
         let survive: Vec<[f64; 2]> = predicted
             .iter()
@@ -491,25 +493,6 @@ impl Tracker {
             .map(|((label, c, j), p)| (c, j, p / alive[&label]))
             .collect();
         assigned.sort_by(|a, b| (a.0, a.1).cmp(&(b.0, b.1)).then(a.2.total_cmp(&b.2)));
-        let best = next.hyps[0]
-            .entries
-            .iter()
-            .map(|&k| &next.entries[k as usize])
-            .filter(|ch| ch.alive())
-            .filter_map(|ch| {
-                let e = ch.parent as usize;
-                let label = ch.label;
-                Some(Seen {
-                    predicted: predicted[e].clone()?,
-                    views: seen[e].clone(),
-                    picks: ch.picks.clone(),
-                    mode: ch.mode,
-                    unambiguous: (ch.picks.iter().enumerate())
-                        .map(|(c, &j)| unambiguous(&claims, label, &seen[e][c], c, j))
-                        .collect(),
-                })
-            })
-            .collect();
         let entries = self.materialise(
             &next.entries,
             &cluster.entries,
@@ -518,6 +501,27 @@ impl Tracker {
             views,
             &claims,
         );
+        // A label stands once in a hypothesis, so each parent of the best
+        // one's children is taken once: its prediction and views move out.
+        let best = next.hyps[0]
+            .entries
+            .iter()
+            .map(|&k| &next.entries[k as usize])
+            .filter(|ch| ch.alive())
+            .filter_map(|ch| {
+                let e = ch.parent as usize;
+                let unambiguous = (ch.picks.iter().enumerate())
+                    .map(|(c, &j)| unambiguous(&claims, ch.label, &seen[e][c], c, j))
+                    .collect();
+                let seen = Seen {
+                    views: std::mem::take(&mut seen[e]),
+                    picks: ch.picks.clone(),
+                    mode: ch.mode,
+                    unambiguous,
+                };
+                Some((predicted[e].take()?, seen))
+            })
+            .collect();
         let mut cluster = Cluster {
             entries,
             hyps: next.hyps,

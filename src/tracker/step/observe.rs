@@ -42,10 +42,8 @@ pub(super) fn unambiguous(claims: &Claims, label: u64, view: &View, c: usize, j:
 }
 
 /// A live track of a cluster's best hypothesis, as this frame's update saw
-/// it.
+/// it (its prediction beside it).
 pub(super) struct Seen {
-    /// Its prediction, before this frame's boxes.
-    pub predicted: Track,
     /// Its view in every camera.
     pub views: Vec<View>,
     /// Its pick in every camera ([`MISS`] or a candidate).
@@ -60,8 +58,10 @@ pub(super) struct Seen {
 /// `candidates` candidates, and the scratch that holds its innovations.
 /// The cost of a feasible pair is minus the log of its weight against
 /// clutter (`ln P_D g / kappa` at the nominal `P_D`, appearance included).
+/// The innovations move from the views into the scratch (each is read by
+/// one camera only, and a copy was most of what this cost).
 fn association_of(
-    seen: &[Seen],
+    seen: &mut [Seen],
     c: usize,
     candidates: usize,
     ln_kappa: f64,
@@ -97,10 +97,10 @@ fn association_of(
         })
         .collect();
     let scratch = AssocScratch::of_association(
-        seen.iter().map(|s| {
-            s.views
-                .get(c)
-                .map_or(([None, None], None), |v| (v.innovation.clone(), v.mean_box))
+        seen.iter_mut().map(|s| {
+            s.views.get_mut(c).map_or(([None, None], None), |v| {
+                (std::mem::take(&mut v.innovation), v.mean_box)
+            })
         }),
         &feasible,
         candidates,
@@ -111,19 +111,21 @@ fn association_of(
 
 impl Tracker {
     /// Shows the best hypotheses' associations of this frame (`seen`, on
-    /// the cameras of `views`) to camera health, the trace and the
-    /// appearance model; the cameras set aside by their health (`aside`),
-    /// which the hypotheses did not use, are associated the single mode's
-    /// way so that their health is still observed. Leaves the predicted
-    /// tracks in the pool; the caller replaces them.
+    /// the cameras of `views`, with the tracks' predictions `predicted`) to
+    /// camera health, the trace and the appearance model; the cameras set
+    /// aside by their health (`aside`), which the hypotheses did not use,
+    /// are associated the single mode's way so that their health is still
+    /// observed. Leaves the predictions in the pool; the caller replaces
+    /// them.
     pub(super) fn observe_best(
         &mut self,
         views: &[Option<Vec<Candidate>>],
         aside: &[(usize, Vec<Candidate>)],
-        seen: &[Seen],
+        predicted: Vec<Track>,
+        seen: &mut [Seen],
         ln_kappa: f64,
     ) {
-        self.tracks = seen.iter().map(|s| s.predicted.clone()).collect();
+        self.tracks = predicted;
         for (c, v) in views.iter().enumerate() {
             let Some(cands) = v else { continue };
             let (assoc, scratch) =
@@ -188,42 +190,28 @@ mod tests {
 
     #[test]
     fn the_association_of_the_best_hypotheses_lists_picks_and_leftovers() {
-        let track = Track {
-            id: 7,
-            kin: Gaussian {
-                mean: nalgebra::SVector::zeros(),
-                cov: nalgebra::SMatrix::identity(),
-            },
-            keypoints: Vec::new(),
-            born: 0,
-            misses: 0,
-            hits: 1,
-            appearance: Appearance::default(),
-        };
-        let seen = vec![
+        let mut seen = vec![
             Seen {
-                predicted: track.clone(),
                 views: vec![view(&[0, 1]), View::default()],
                 picks: vec![1, MISS],
                 mode: 1,
                 unambiguous: vec![false, false],
             },
             Seen {
-                predicted: track,
                 views: vec![view(&[2]), view(&[0])],
                 picks: vec![MISS, 0],
                 mode: 0,
                 unambiguous: vec![false, true],
             },
         ];
-        let (a, s) = association_of(&seen, 0, 3, 0.0, 1.0);
+        let (a, s) = association_of(&mut seen, 0, 3, 0.0, 1.0);
         assert_eq!(a.matches.len(), 1);
         assert_eq!((a.matches[0].track, a.matches[0].candidate), (0, 1));
         assert!(a.matches[0].shape_jump);
         assert_eq!(a.unmatched, vec![0, 2]);
         assert_eq!(s.feasible(0, 3), vec![(0, 1.0), (1, 1.0)]);
         assert_eq!(s.feasible(1, 3), vec![(2, 1.0)]);
-        let (b, _) = association_of(&seen, 1, 1, 0.0, 1.0);
+        let (b, _) = association_of(&mut seen, 1, 1, 0.0, 1.0);
         assert_eq!((b.matches[0].track, b.matches[0].unambiguous), (1, true));
         assert!(b.unmatched.is_empty());
     }
