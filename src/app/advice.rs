@@ -67,13 +67,7 @@ pub struct Advice {
     /// The calibration's unit and axis warnings, for the end-of-run reasons.
     calibration: Vec<String>,
     has_area: bool,
-    /// The multi mode takes every camera at the frame's time: per-camera
-    /// time stamps are not used (warned once, at the first frame with any).
-    times_unused: bool,
 }
-
-/// The warning of a multi-mode run on cameras with their own clocks.
-const MULTI_CLOCKS: &str = "tracker.mode = \"multi\" takes every camera at the frame's time: [[clock]] offsets, per-camera time stamps and tracker.estimate_offsets are not used in this mode yet (docs/mht.md); use tracker.mode = \"single\" for cameras on their own clocks";
 
 impl Advice {
     /// Starts watching a run of `cfg` on `cameras` (the config as the tracker
@@ -99,12 +93,7 @@ impl Advice {
             poses: cfg.output.poses.clone(),
             calibration: Vec::new(),
             has_area: cfg.area.is_some(),
-            times_unused: cfg.tracker.mode == crate::tracker::Mode::Multi,
         };
-        if advice.times_unused && (!cfg.clock.is_empty() || cfg.tracker.estimate_offsets) {
-            advice.times_unused = false;
-            advice.warn(MULTI_CLOCKS.to_string());
-        }
         advice.calibration = calibration_warnings(cameras);
         for w in advice.calibration.clone() {
             advice.warn(w);
@@ -125,10 +114,6 @@ impl Advice {
     /// detection, before any track exists: nothing tracked so far depends
     /// on it).
     pub fn frame(&mut self, frame: &Frame) -> Option<Skeleton> {
-        if self.times_unused && frame.times.iter().any(Option::is_some) {
-            self.times_unused = false;
-            self.warn(MULTI_CLOCKS.to_string());
-        }
         let mut any = false;
         for (c, view) in frame.views.iter().enumerate().take(self.detections.len()) {
             let Some(dets) = view else { continue };

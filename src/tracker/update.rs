@@ -5,7 +5,7 @@ use crate::model::camera::Camera;
 use crate::model::frame::Detection;
 use crate::tracker::associate::BoxInnovation;
 use crate::tracker::measurement::{BoxVector, KEYPOINT_POSITION};
-use crate::tracker::state::{Keypoint, Track, CENTRE, SHAPE};
+use crate::tracker::state::{Gaussian, Keypoint, KinMatrix, Track, CENTRE, KIN_DIM, SHAPE};
 use crate::tracker::ukf::{ukf_update, unscented_innovation_marginal, Weights};
 use nalgebra::{Matrix2, Vector2};
 
@@ -18,6 +18,31 @@ pub struct KeypointParams {
     pub min_score: f64,
     /// Innovation gate: squared Mahalanobis distance (chi-square, 2 dof).
     pub gate: f64,
+}
+
+/// Carries an update made at a later time back to the kinematic state
+/// `kin`: `prior` is `kin` predicted `x -> F x + w` to that time (`f` its
+/// `F`) and `posterior` the update there. With `J = P F^T prior.P^-1`, the
+/// state becomes `m + J (posterior.m - prior.m)`, `P + J (posterior.P -
+/// prior.P) J^T`: the Rauch-Tung-Striebel relation, exact for a linear
+/// motion model. It lets a camera whose image was taken later than the
+/// state's time update the state at its own time. Returns false (and
+/// leaves `kin`) when `prior`'s covariance is not positive definite.
+pub fn update_through(
+    kin: &mut Gaussian<KIN_DIM>,
+    f: &KinMatrix,
+    prior: &Gaussian<KIN_DIM>,
+    posterior: &Gaussian<KIN_DIM>,
+) -> bool {
+    let Some(chol) = prior.cov.cholesky() else {
+        return false;
+    };
+    // J^T = prior.P^-1 F P, as P is symmetric.
+    let j = chol.solve(&(f * kin.cov)).transpose();
+    kin.mean += j * (posterior.mean - prior.mean);
+    let p = kin.cov + j * (posterior.cov - prior.cov) * j.transpose();
+    kin.cov = 0.5 * (p + p.transpose());
+    true
 }
 
 /// Updates the kinematic block from a box, reusing the association's innovation.
@@ -199,5 +224,58 @@ mod tests {
         ));
         assert_eq!(kp.state, before);
         assert!(!kp.observed);
+    }
+
+    /// A linear update made at a later time and carried back equals the
+    /// update of the joint Gaussian of both times, done directly.
+    #[test]
+    fn an_update_carried_back_equals_the_joint_update() {
+        use crate::tracker::state::KinVector;
+        let mut cov = KinMatrix::identity() * 0.2;
+        for i in 0..KIN_DIM {
+            for j in 0..KIN_DIM {
+                if i != j {
+                    cov[(i, j)] = 0.01 * ((i + 2 * j) % 5) as f64 - 0.02;
+                }
+            }
+        }
+        let cov = 0.5 * (cov + cov.transpose());
+        let kin = Gaussian {
+            mean: KinVector::from_fn(|i, _| 0.1 * i as f64),
+            cov,
+        };
+        let mut f = KinMatrix::identity();
+        for a in 0..3 {
+            f[(CENTRE + a, CENTRE + 3 + a)] = 0.05;
+        }
+        let q = KinMatrix::identity() * 0.01;
+        let prior = Gaussian {
+            mean: f * kin.mean,
+            cov: f * kin.cov * f.transpose() + q,
+        };
+        // Observe x_later[0] = 1.3 with variance 0.04 (a linear update).
+        let h = nalgebra::SMatrix::<f64, 1, KIN_DIM>::from_fn(|_, j| f64::from(j == 0));
+        let (z, r) = (1.3, 0.04);
+        let s = (h * prior.cov * h.transpose())[0] + r;
+        let k = prior.cov * h.transpose() / s;
+        let posterior = Gaussian {
+            mean: prior.mean + k * (z - (h * prior.mean)[0]),
+            cov: prior.cov - k * h * prior.cov,
+        };
+        let mut carried = kin.clone();
+        assert!(update_through(&mut carried, &f, &prior, &posterior));
+        // Directly: observe (H F) x with noise H Q H^T + r.
+        let hf = h * f;
+        let s2 = (hf * kin.cov * hf.transpose())[0] + (h * q * h.transpose())[0] + r;
+        let k2 = kin.cov * hf.transpose() / s2;
+        let mean = kin.mean + k2 * (z - (hf * kin.mean)[0]);
+        let cov = kin.cov - k2 * hf * kin.cov;
+        assert!(
+            (carried.mean - mean).norm() < 1e-12,
+            "{} vs {}",
+            carried.mean,
+            mean
+        );
+        assert!((carried.cov - cov).norm() < 1e-12);
     }
 }

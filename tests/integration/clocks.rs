@@ -90,13 +90,27 @@ fn timestamps_keep_the_synchronous_accuracy() {
 
 #[test]
 fn ignoring_large_offsets_loses_accuracy_that_the_times_keep() {
-    let sync = write("sync-700", &scene(300, 0.0), false);
-    let timed = write("timed-700", &scene(300, 0.7), false);
-    let stripped = write("stripped-700", &scene(300, 0.7), true);
-    let (_, m_sync) = run(&sync, "", &[]);
-    let (_, m_timed) = run(&timed, "", &[]);
-    let (_, m_stripped) = run(&stripped, "", &[]);
-    eprintln!("0-700 ms: MOTA sync {m_sync:.2}, with times {m_timed:.2}, without {m_stripped:.2}");
+    large_offsets("single");
+}
+
+/// The multi mode takes each camera's image at its own time too: each
+/// track is seen, and updated, where it is when that image was taken.
+#[test]
+fn the_multi_mode_keeps_the_accuracy_that_the_times_keep() {
+    large_offsets("multi");
+}
+
+fn large_offsets(mode: &str) {
+    let m = format!("tracker.mode=\"{mode}\"");
+    let sync = write(&format!("sync-700-{mode}"), &scene(300, 0.0), false);
+    let timed = write(&format!("timed-700-{mode}"), &scene(300, 0.7), false);
+    let stripped = write(&format!("stripped-700-{mode}"), &scene(300, 0.7), true);
+    let (_, m_sync) = run(&sync, "", &[&m]);
+    let (_, m_timed) = run(&timed, "", &[&m]);
+    let (_, m_stripped) = run(&stripped, "", &[&m]);
+    eprintln!(
+        "{mode}, 0-700 ms: MOTA sync {m_sync:.2}, with times {m_timed:.2}, without {m_stripped:.2}"
+    );
     assert!(
         m_timed >= m_sync - 0.5,
         "with times {m_timed} vs sync {m_sync}"
@@ -135,13 +149,25 @@ fn check_estimates(summary: &RunSummary, truth: &[f64]) {
 
 #[test]
 fn offsets_are_estimated_without_times() {
+    estimated_without_times("single");
+}
+
+/// The multi mode estimates the offsets from its best hypotheses'
+/// matches, and applies them.
+#[test]
+fn the_multi_mode_estimates_offsets_without_times() {
+    estimated_without_times("multi");
+}
+
+fn estimated_without_times(mode: &str) {
     // No times: every camera's images are taken at k / fps as far as the
     // tracker knows; the estimator finds the offsets between them.
+    let m = format!("tracker.mode=\"{mode}\"");
     let cfg = scene(750, 0.1);
-    let d = write("estimate-none", &cfg, true);
+    let d = write(&format!("estimate-none-{mode}"), &cfg, true);
     let offsets = camera_offsets(&cfg, 4);
     let truth: Vec<f64> = offsets.iter().map(|o| o - offsets[0]).collect();
-    let (summary, mota) = run(&d, "", &["tracker.estimate_offsets=true"]);
+    let (summary, mota) = run(&d, "", &["tracker.estimate_offsets=true", &m]);
     check_estimates(&summary, &truth);
     assert!(mota > 95.0, "{mota}");
     let _ = std::fs::remove_dir_all(d);
@@ -268,32 +294,6 @@ fn convert_keeps_times_and_writes_those_of_clock() {
         );
     }
     for d in [d, d2] {
-        let _ = std::fs::remove_dir_all(d);
-    }
-}
-
-/// The multi mode does not use clocks yet: a run that has them (time
-/// stamps, a `[[clock]]`, offset estimation) says so once; a run without
-/// them, or in the single mode, does not.
-#[test]
-fn the_multi_mode_says_it_takes_cameras_at_the_frame_time() {
-    let said = |s: &RunSummary| {
-        s.warnings
-            .iter()
-            .filter(|w| w.contains("takes every camera at the frame's time"))
-            .count()
-    };
-    let timed = write("multi-timed", &scene(40, 0.1), false);
-    let sync = write("multi-sync", &scene(40, 0.0), true);
-    let multi = ["tracker.mode=\"multi\""];
-    let clock = "\n[[clock]]\ncamera = \"sim3\"\noffset_s = 0.06\n";
-    assert_eq!(said(&run(&timed, "", &multi).0), 1);
-    assert_eq!(said(&run(&sync, clock, &multi).0), 1);
-    let estimate = ["tracker.mode=\"multi\"", "tracker.estimate_offsets=true"];
-    assert_eq!(said(&run(&sync, "", &estimate).0), 1);
-    assert_eq!(said(&run(&sync, "", &multi).0), 0);
-    assert_eq!(said(&run(&timed, "", &[]).0), 0);
-    for d in [timed, sync] {
         let _ = std::fs::remove_dir_all(d);
     }
 }

@@ -185,6 +185,11 @@ pub struct Tracker {
     /// The decisions of the frames since the last [`Tracker::take_trace`]
     /// (`None`: not tracing).
     trace: Option<Vec<TraceEvent>>,
+    /// Multi mode: per camera, how much later than the frame's earliest
+    /// image its image of this frame was taken (seconds, corrected by the
+    /// applied clock offsets); empty when every camera is taken at the
+    /// frame's time.
+    shifts: Vec<f64>,
     /// The hypotheses of the multi-hypothesis mode (`None` in the single
     /// mode).
     multi: Option<multi::Multi>,
@@ -269,6 +274,7 @@ impl Tracker {
             },
             applied: Vec::new(),
             trace: None,
+            shifts: Vec::new(),
             multi: (params.mode == crate::tracker::params::Mode::Multi).then(multi::Multi::default),
         }
     }
@@ -463,7 +469,7 @@ impl Tracker {
             let sigmas = self.box_sigma_points();
             let assoc = self.associate(&sigmas, c, cands, &mut scratch[c]);
             if !self.clocks.is_empty() {
-                self.observe_clock(c, cands, &assoc);
+                self.observe_clock(c, cands, &assoc, 0.0);
             }
             self.trace_association(c, cands, &assoc, &scratch[c]);
             self.collect(c, cands, assoc, &mut pending, &mut detected, &mut births);
@@ -529,14 +535,17 @@ impl Tracker {
     /// Feeds camera `c`'s matches of active tracks to its clock estimate:
     /// the floor residual of each box against the track predicted to the
     /// camera's time, with the track's floor velocity ([`crate::tracker::clock`]).
-    fn observe_clock(&mut self, c: usize, cands: &[Candidate], assoc: &Association) {
+    /// The tracks are at the camera's time, or `later` seconds before it
+    /// (they are moved on by their velocity).
+    fn observe_clock(&mut self, c: usize, cands: &[Candidate], assoc: &Association, later: f64) {
         let applied = self.applied.get(c).copied().flatten().unwrap_or(0.0);
         for m in &assoc.matches {
             let t = &self.tracks[m.track];
             if !t.is_active() {
                 continue;
             }
-            let (p, v, cov) = (t.kin.centre(), t.kin.velocity(), &t.kin.cov);
+            let (v, cov) = (t.kin.velocity(), &t.kin.cov);
+            let p = t.kin.centre() + later * v;
             let floor = cands[m.candidate].floor;
             let var = cands[m.candidate].floor_std.powi(2)
                 + 0.5 * (cov[(CENTRE, CENTRE)] + cov[(CENTRE + 1, CENTRE + 1)]);

@@ -17,6 +17,9 @@ use crate::tracker::mht::gibbs::{self, JointProblem, DEAD, MISS};
 use crate::tracker::mht::hypothesis::{components, Cluster, Hypothesis, Labelled};
 use crate::tracker::mht::joint::{self, ModePrior, View};
 use crate::tracker::mht::{coverage, merge_key, occluder, remembered, Entry, Occluder};
+use crate::tracker::state::KinMatrix;
+use crate::tracker::ukf::ukf_update;
+use crate::tracker::update::update_through;
 use std::collections::VecDeque;
 
 /// Hypotheses (the likeliest) whose draws start from each camera's optimal
@@ -111,6 +114,10 @@ impl Tracker {
         if views.iter().all(Option::is_none) {
             self.stats.frames_all_cameras_off += 1;
         }
+        self.shifts = self.camera_shifts(frame, &views);
+        for e in &mut self.clocks {
+            e.time_passes(1.0 / self.params.fps);
+        }
         self.health.begin_frame(frame);
         // A camera its health sets aside takes no part in the hypotheses.
         let aside: Vec<(usize, Vec<Candidate>)> = (0..views.len())
@@ -147,6 +154,9 @@ impl Tracker {
         let (predicted, mut seen): (Vec<Track>, Vec<Seen>) = best.into_iter().unzip();
         self.observe_best(&views, &aside, predicted, &mut seen, w.ln_kappa);
         self.health.end_frame();
+        if !self.clocks.is_empty() {
+            self.update_applied();
+        }
         self.collect_departed(&mut multi, &before);
         self.tracks = best_tracks(&multi);
         self.birth_multi(&mut multi, frame.number, &views, &assigned);
@@ -224,6 +234,17 @@ impl Tracker {
                 let Some(cands) = v else {
                     return View::default();
                 };
+                // A camera whose image was taken later sees the track where
+                // it has moved to by then.
+                let later = self.shifted(&t.kin, c);
+                let later_sigma;
+                let (kin, sigma) = match &later {
+                    Some((k, _)) => {
+                        later_sigma = BoxSigmaPoints::new(k, &self.kin_weights);
+                        (k, later_sigma.as_ref())
+                    }
+                    None => (&t.kin, sigma.as_ref()),
+                };
                 let look = |j: usize| {
                     let k = &cands[j];
                     t.appearance
@@ -232,8 +253,8 @@ impl Tracker {
                         .map_or(0.0, |d| self.appearance.log_ratio(d))
                 };
                 joint::view(
-                    &t.kin,
-                    sigma.as_ref(),
+                    kin,
+                    sigma,
                     &self.cameras[c],
                     cands,
                     &self.kin_weights,
@@ -243,6 +264,41 @@ impl Tracker {
                 )
             })
             .collect()
+    }
+
+    /// Per camera, how much later than the frame's earliest image its image
+    /// was taken: its time (the frame's nominal time without one) plus the
+    /// applied offset of its clock, minus the earliest. Empty when no camera
+    /// has a time and no offset is estimated: every camera is then taken at
+    /// the frame's time, as the frames say nothing else. The tracks stay at
+    /// the frame's earliest image, and advance by the frame period.
+    fn camera_shifts(&self, frame: &Frame, views: &[Option<Vec<Candidate>>]) -> Vec<f64> {
+        if frame.times.is_empty() && self.clocks.is_empty() {
+            return Vec::new();
+        }
+        let nominal = frame.number as f64 / self.params.fps;
+        let times: Vec<Option<f64>> = (0..views.len())
+            .map(|c| {
+                views[c].as_ref()?;
+                let t = frame.time(c).unwrap_or(nominal);
+                Some(t + self.applied.get(c).copied().flatten().unwrap_or(0.0))
+            })
+            .collect();
+        let Some(first) = times.iter().flatten().copied().reduce(f64::min) else {
+            return Vec::new();
+        };
+        times.iter().map(|t| t.map_or(0.0, |t| t - first)).collect()
+    }
+
+    /// `kin` predicted to camera `c`'s image of this frame, with the
+    /// transition matrix of that prediction; `None` when the image is of
+    /// the state's own time.
+    fn shifted(&self, kin: &Gaussian<KIN_DIM>, c: usize) -> Option<(Gaussian<KIN_DIM>, KinMatrix)> {
+        let dt = self.shifts.get(c).copied().filter(|&dt| dt > 0.0)?;
+        let motion = self.motion.for_dt(dt);
+        let mut later = kin.clone();
+        motion.predict_kin(&mut later);
+        Some((later, motion.kin_transition().0))
     }
 
     /// `[ln P_S, ln (1 - P_S)]` of a track predicted to `t`.
@@ -704,14 +760,24 @@ impl Tracker {
                 } else {
                     None
                 };
-                match scored {
-                    Some(inn) => update_box(&mut t, inn, &cand.z),
+                let update = |kin: &mut Gaussian<KIN_DIM>| match scored {
+                    Some(inn) => ukf_update(kin, inn, &cand.z),
                     None => {
                         if let Some(inn) =
-                            box_innovation(&t.kin, camera, &self.kin_weights, &self.assoc)
+                            box_innovation(kin, camera, &self.kin_weights, &self.assoc)
                         {
-                            update_box(&mut t, &inn, &cand.z);
+                            ukf_update(kin, &inn, &cand.z);
                         }
+                    }
+                };
+                // A later image updates the state at its own time, carried
+                // back to the state's.
+                match self.shifted(&t.kin, c) {
+                    None => update(&mut t.kin),
+                    Some((prior, f)) => {
+                        let mut posterior = prior.clone();
+                        update(&mut posterior);
+                        update_through(&mut t.kin, &f, &prior, &posterior);
                     }
                 }
                 first = false;

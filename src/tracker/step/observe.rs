@@ -131,6 +131,10 @@ impl Tracker {
             let (assoc, scratch) =
                 association_of(seen, c, cands.len(), ln_kappa, self.assoc.p_detect);
             self.observe_health(c, cands, &assoc, &scratch);
+            if !self.clocks.is_empty() {
+                let later = self.shifts.get(c).copied().unwrap_or(0.0);
+                self.observe_clock(c, cands, &assoc, later);
+            }
             self.trace_association(c, cands, &assoc, &scratch);
             self.stats.associated += assoc.matches.len();
             self.learn_appearance_model(c, cands, &assoc.matches);
