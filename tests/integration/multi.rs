@@ -227,3 +227,27 @@ fn multi_tracks_shelf_poses() {
     // Measured 96.35 (single 96.52).
     assert!(s.pcp_average >= 95.5, "average PCP {}", s.pcp_average);
 }
+
+/// Online (lag 0), `track run` gives the multi mode's tracks to the batch
+/// pass. Its pool must hold each identity once per frame, also when a
+/// hypothesis that kept a departed track becomes the best again. The
+/// batch history refused the run otherwise: CMC5 ("track id 5 appears
+/// twice in frame 55") and CMC2 with Faster R-CNN boxes (id 12, frame 238).
+#[test]
+fn online_multi_runs_feed_the_batch_pass_each_identity_once() {
+    let dir = temp("cmc5-lag0");
+    let cfg = config("cmc5", &dir, None, &["tracker.lag=0"]);
+    pipeline::run(&cfg, &pipeline::RunOptions::default()).unwrap();
+    std::fs::remove_dir_all(&dir).ok();
+    let test = "online_multi_runs_feed_the_batch_pass_each_identity_once";
+    let Some(folder) = shared("data/cmc/CMC2/det_frcnn", test) else {
+        return;
+    };
+    let dir = temp("cmc2-frcnn-lag0");
+    let paths = (1..=4)
+        .map(|k| folder.join(format!("Cam_{k}.txt")))
+        .collect();
+    let cfg = config("cmc2", &dir, Some(paths), &["tracker.lag=0"]);
+    pipeline::run(&cfg, &pipeline::RunOptions::default()).unwrap();
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -934,14 +934,6 @@ impl Tracker {
     /// never existed) became the best: its last state is then its state in
     /// `before`, missed once more.
     fn collect_departed(&mut self, multi: &mut Multi, before: &[Track]) {
-        for t in &mut multi.departed {
-            t.misses += 1;
-        }
-        let max = self.max_misses;
-        // The departed that age out stay recognisable by appearance.
-        let oldest = self.frame - (self.params.reid_seconds * self.params.fps).round() as i64;
-        archive_lost(&mut self.archive, oldest, self.frame, max, &multi.departed);
-        multi.departed.retain(|t| t.misses <= max);
         let mut alive: FastMap<u64, ()> = FastMap::default();
         let mut died: FastMap<u64, &Entry> = FastMap::default();
         for c in &multi.clusters {
@@ -954,6 +946,17 @@ impl Tracker {
                 }
             }
         }
+        // A departed track whose label is alive again (a hypothesis that
+        // kept it became the best) is no longer departed.
+        multi.departed.retain(|t| !alive.contains_key(&t.id));
+        for t in &mut multi.departed {
+            t.misses += 1;
+        }
+        let max = self.max_misses;
+        // The departed that age out stay recognisable by appearance.
+        let oldest = self.frame - (self.params.reid_seconds * self.params.fps).round() as i64;
+        archive_lost(&mut self.archive, oldest, self.frame, max, &multi.departed);
+        multi.departed.retain(|t| t.misses <= max);
         for t in before {
             if alive.contains_key(&t.id) || multi.departed.iter().any(|d| d.id == t.id) {
                 continue;
