@@ -34,7 +34,13 @@ fn iou_of((ca, ha): &Extent, (cb, hb): &Extent) -> f64 {
 /// Removes tracks missed for more than `max_misses` frames in a row, and
 /// tracks whose state is no longer finite.
 pub fn delete_lost(tracks: &mut Vec<Track>, max_misses: usize) {
-    tracks.retain(|t| t.misses <= max_misses && t.kin.mean.iter().all(|v| v.is_finite()));
+    tracks.retain(|t| !is_lost(t, max_misses));
+}
+
+/// Whether `t` is lost: missed for more than `max_misses` frames in a row,
+/// or with a state that is no longer finite.
+pub fn is_lost(t: &Track, max_misses: usize) -> bool {
+    t.misses > max_misses || !t.kin.mean.iter().all(|v| v.is_finite())
 }
 
 /// Mean distance between the keypoints two tracks have both observed, or

@@ -311,6 +311,12 @@ impl Tracker {
         }
     }
 
+    /// When camera `c`'s image of `frame` was taken: its time (`nominal`
+    /// without one) corrected by the applied offset of its clock.
+    fn camera_time(&self, frame: &Frame, c: usize, nominal: f64) -> f64 {
+        frame.time(c).unwrap_or(nominal) + self.applied.get(c).copied().flatten().unwrap_or(0.0)
+    }
+
     /// Applies every camera's relative offset that is confident (once
     /// confident, it stays applied and follows the estimate).
     fn update_applied(&mut self) {
@@ -450,10 +456,7 @@ impl Tracker {
             .iter()
             .enumerate()
             .filter(|(_, v)| v.is_some())
-            .map(|(c, _)| {
-                let t = frame.time(c).unwrap_or(nominal);
-                (t + self.applied.get(c).copied().flatten().unwrap_or(0.0), c)
-            })
+            .map(|(c, _)| (self.camera_time(frame, c, nominal), c))
             .collect();
         // Stable: cameras with equal times stay in calibration order.
         order.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -789,7 +792,7 @@ impl Tracker {
     /// re-identification, and forgets those lost for longer than
     /// `reid_seconds`.
     fn archive_departing(&mut self) {
-        let oldest = self.frame - (self.params.reid_seconds * self.params.fps).round() as i64;
+        let oldest = self.reid_since();
         archive_lost(
             &mut self.archive,
             oldest,
@@ -797,6 +800,12 @@ impl Tracker {
             self.max_misses,
             &self.tracks,
         );
+    }
+
+    /// The first frame a lost track may have been last seen in to be still
+    /// re-identified (`reid_seconds` ago).
+    fn reid_since(&self) -> i64 {
+        self.frame - (self.params.reid_seconds * self.params.fps).round() as i64
     }
 
     /// First frame of the window in which a joint's measurements count as

@@ -8,11 +8,11 @@
 
 use super::observe::{claims, unambiguous, Claims, Seen};
 use super::*;
-use crate::numeric::hash::{fx_hash, FastMap};
+use crate::numeric::hash::{fx_hash, FastMap, FastSet};
 use crate::numeric::lap;
 use crate::numeric::rng::Rng;
 use crate::tracker::associate::logit;
-use crate::tracker::lifecycle::{explained_by, iou_3d, one_body, triangulated_joints};
+use crate::tracker::lifecycle::{explained_by, iou_3d, is_lost, one_body, triangulated_joints};
 use crate::tracker::mht::gibbs::{self, JointProblem, DEAD, MISS};
 use crate::tracker::mht::hypothesis::{components, Cluster, Hypothesis, Labelled};
 use crate::tracker::mht::joint::{self, ModePrior, View};
@@ -279,9 +279,9 @@ impl Tracker {
         let nominal = frame.number as f64 / self.params.fps;
         let times: Vec<Option<f64>> = (0..views.len())
             .map(|c| {
-                views[c].as_ref()?;
-                let t = frame.time(c).unwrap_or(nominal);
-                Some(t + self.applied.get(c).copied().flatten().unwrap_or(0.0))
+                views[c]
+                    .as_ref()
+                    .map(|_| self.camera_time(frame, c, nominal))
             })
             .collect();
         let Some(first) = times.iter().flatten().copied().reduce(f64::min) else {
@@ -828,8 +828,7 @@ impl Tracker {
         let mut dead_of: FastMap<u32, u32> = FastMap::default();
         let mut pair_cache: FastMap<(u32, u32), Option<u32>> = FastMap::default();
         let mut changed = false;
-        let lost =
-            |t: &Track| t.misses > self.max_misses || !t.kin.mean.iter().all(|v| v.is_finite());
+        let lost = |t: &Track| is_lost(t, self.max_misses);
         let hyps = std::mem::take(&mut cluster.hyps);
         let mut out = Vec::with_capacity(hyps.len());
         for mut h in hyps {
@@ -934,13 +933,13 @@ impl Tracker {
     /// never existed) became the best: its last state is then its state in
     /// `before`, missed once more.
     fn collect_departed(&mut self, multi: &mut Multi, before: &[Track]) {
-        let mut alive: FastMap<u64, ()> = FastMap::default();
+        let mut alive: FastSet<u64> = FastSet::default();
         let mut died: FastMap<u64, &Entry> = FastMap::default();
         for c in &multi.clusters {
             for &e in &c.best().entries {
                 let e = &c.entries[e as usize];
                 if e.alive() {
-                    alive.insert(e.label(), ());
+                    alive.insert(e.label());
                 } else if e.died == Some(self.frame) {
                     died.insert(e.label(), e);
                 }
@@ -948,17 +947,17 @@ impl Tracker {
         }
         // A departed track whose label is alive again (a hypothesis that
         // kept it became the best) is no longer departed.
-        multi.departed.retain(|t| !alive.contains_key(&t.id));
+        multi.departed.retain(|t| !alive.contains(&t.id));
         for t in &mut multi.departed {
             t.misses += 1;
         }
         let max = self.max_misses;
         // The departed that age out stay recognisable by appearance.
-        let oldest = self.frame - (self.params.reid_seconds * self.params.fps).round() as i64;
+        let oldest = self.reid_since();
         archive_lost(&mut self.archive, oldest, self.frame, max, &multi.departed);
         multi.departed.retain(|t| t.misses <= max);
         for t in before {
-            if alive.contains_key(&t.id) || multi.departed.iter().any(|d| d.id == t.id) {
+            if alive.contains(&t.id) || multi.departed.iter().any(|d| d.id == t.id) {
                 continue;
             }
             let (track, duplicate) = match died.get(&t.id) {
