@@ -14,6 +14,7 @@ use crate::model::camera::Camera;
 use crate::model::frame::{Frame, TrackEstimate};
 use crate::tracker::health::CameraHealth;
 use crate::tracker::motion::MotionModel;
+use crate::tracker::state::Track;
 use crate::tracker::Stats;
 use std::collections::BTreeSet;
 use std::io::Write;
@@ -186,12 +187,12 @@ fn track_frames_here(
         warnings: opts.health_warnings,
         input,
     };
-    // The batch pass records each step's tracks with its estimates; with a
-    // lag (multi mode) the estimates come frames later, so it stays off.
+    // The batch pass records each output frame's tracks with its
+    // estimates; with a lag (multi mode) the tracker keeps the states of
+    // the frames it holds back.
     let mut batch = cfg
         .output
         .batch_params(cfg.tracker.fps)
-        .filter(|_| tracker.output_lag() == 0)
         .map(|params| Batch {
             params,
             history: TrackHistory::new(),
@@ -200,6 +201,9 @@ fn track_frames_here(
             support_frames: cfg.tracker.joint_support_frames(),
             min_cameras: cfg.tracker.joint_min_cameras,
         });
+    if batch.is_some() {
+        tracker.keep_lagged_states();
+    }
     let mut progress = Progress::new(opts.progress, known_length(&frames));
     let mut sink = Sink {
         tracks,
@@ -243,11 +247,13 @@ fn track_frames_here(
             stepped += 1;
             if tracker.tracks().is_empty() {
                 let to = frame.number - 1;
+                // The lag's frames first: the skipped ones come after them.
                 match batch.as_mut() {
-                    Some(b) => b.skip(number, to),
+                    Some(b) => {
+                        b.flush(&mut tracker);
+                        b.skip(number, to);
+                    }
                     None => {
-                        // The lag's frames first: the skipped ones come
-                        // after them.
                         sink.flush(&mut tracker)?;
                         sink.skip(number, to)?;
                     }
@@ -287,8 +293,11 @@ fn track_frames_here(
         // The progress counts the frames of the stream (its known length).
         progress.tick(read);
     }
-    sink.flush(&mut tracker)?;
     let mut batch_summary = None;
+    match batch.as_mut() {
+        Some(b) => b.flush(&mut tracker),
+        None => sink.flush(&mut tracker)?,
+    }
     if let Some(b) = batch {
         let motion = MotionModel::new(&cfg.tracker.motion_noise(), 1.0 / cfg.tracker.fps);
         // The convention tracked: the config's, or the one the first
@@ -467,24 +476,26 @@ enum Online {
 }
 
 impl Batch {
-    /// Records frame `frame` from the tracker after its step.
-    fn record(
-        &mut self,
-        frame: &Frame,
-        tracker: &crate::tracker::Tracker,
-        estimates: Vec<TrackEstimate>,
-    ) {
-        self.timed |= !frame.times.is_empty();
-        let since = frame.number - self.support_frames + 1;
+    /// Records output frame `number`: the tracks as they were after it,
+    /// and the estimates the tracker gave of it.
+    fn record(&mut self, number: i64, tracks: &[Track], estimates: Vec<TrackEstimate>) {
+        let since = number - self.support_frames + 1;
         let keep_missed = usize::try_from(self.params.gap_ticks).unwrap_or(usize::MAX);
         self.history.record(
-            frame.number,
-            tracker.tracks(),
+            number,
+            tracks,
             &estimates,
             (since, self.min_cameras),
             keep_missed,
         );
-        self.online.push(Online::Frame(frame.number, estimates));
+        self.online.push(Online::Frame(number, estimates));
+    }
+
+    /// Records the frames a lag still holds back.
+    fn flush(&mut self, tracker: &mut crate::tracker::Tracker) {
+        for (number, estimates, tracks) in tracker.flush_with_states() {
+            self.record(number, &tracks, estimates);
+        }
     }
 
     /// Frames `from..=to` went by without a step.
@@ -566,10 +577,19 @@ fn step_one(
     let estimates = tracker.step(&frame);
     let busy = t0.elapsed();
     health.frame(frame.number, tracker)?;
-    if let Some(b) = batch {
-        b.record(&frame, tracker, estimates);
-    } else if let Some(number) = tracker.output_frame() {
-        sink.write(number, &estimates)?;
+    let number = tracker.output_frame();
+    match batch {
+        Some(b) => {
+            b.timed |= !frame.times.is_empty();
+            if let Some(number) = number {
+                b.record(number, tracker.output_states(), estimates);
+            }
+        }
+        None => {
+            if let Some(number) = number {
+                sink.write(number, &estimates)?;
+            }
+        }
     }
     Ok(busy)
 }

@@ -94,50 +94,57 @@ fn the_batch_pass_keeps_every_online_row_and_moves_it_little() {
     for name in ["cmc1", "cmc2", "cmc3", "cmc4", "cmc5"] {
         let mut cfg = config(name);
         all_on(&mut cfg);
-        let on = run(&cfg, &dir, false);
-        let b = run(&cfg, &dir, true);
-        let summary = b.batch.clone().unwrap();
-        let online = tracks(&dir.join("online_tracks.csv"));
-        let batch = tracks(&dir.join("batch_tracks.csv"));
-        // A joined identity's rows carry the id of its first fragment: the
-        // online row's batch row is the nearest of its frame.
-        let mut by_frame: BTreeMap<i64, Vec<[f64; 3]>> = BTreeMap::new();
-        for (&(f, _), c) in &batch {
-            by_frame.entry(f).or_default().push(*c);
-        }
-        let mut moved: Vec<f64> = online
-            .iter()
-            .map(|(&(f, _), c)| {
-                let floor = |b: &[f64; 3]| (b[0] - c[0]).hypot(b[1] - c[1]);
-                let near = by_frame.get(&f).into_iter().flatten().map(floor);
-                near.fold(f64::INFINITY, f64::min)
-            })
-            .collect();
-        moved.sort_by(f64::total_cmp);
-        let q = |p: f64| moved[((moved.len() - 1) as f64 * p) as usize];
-        eprintln!(
-            "{name}: moved median {:.3} p99 {:.3} max {:.3} m",
-            q(0.5),
-            q(0.99),
-            q(1.0)
-        );
-        // Measured: medians 2-3 cm, 99th percentiles 0.08-0.29 m, largest
-        // 0.18-0.47 m on CMC1-4 and 0.78 m on CMC5 (a track that jumped
-        // 0.5 m in one frame and back, smoothed out).
-        assert!(q(0.5) < 0.05 && q(0.99) < 0.35 && q(1.0) < 1.0, "{name}");
-        assert_eq!(
-            batch.len(),
-            online.len() + summary.gap_rows,
-            "{name}: rows are the online ones plus the gap rows"
-        );
-        assert!(
-            b.tracks_output + summary.joins == on.tracks_output,
-            "{name}"
-        );
-        assert_eq!(b.rows_output, batch.len(), "{name}");
-        eprintln!("{name}: {summary:?}");
+        keeps_every_online_row(name, &cfg, &dir);
     }
     std::fs::remove_dir_all(dir).ok();
+}
+
+/// Runs `cfg` online and with the batch pass into `dir` and checks that
+/// the pass kept every online row and moved it little (see
+/// [`the_batch_pass_keeps_every_online_row_and_moves_it_little`]).
+pub fn keeps_every_online_row(name: &str, cfg: &Config, dir: &Path) {
+    let on = run(cfg, dir, false);
+    let b = run(cfg, dir, true);
+    let summary = b.batch.clone().unwrap();
+    let online = tracks(&dir.join("online_tracks.csv"));
+    let batch = tracks(&dir.join("batch_tracks.csv"));
+    // A joined identity's rows carry the id of its first fragment: the
+    // online row's batch row is the nearest of its frame.
+    let mut by_frame: BTreeMap<i64, Vec<[f64; 3]>> = BTreeMap::new();
+    for (&(f, _), c) in &batch {
+        by_frame.entry(f).or_default().push(*c);
+    }
+    let mut moved: Vec<f64> = online
+        .iter()
+        .map(|(&(f, _), c)| {
+            let floor = |b: &[f64; 3]| (b[0] - c[0]).hypot(b[1] - c[1]);
+            let near = by_frame.get(&f).into_iter().flatten().map(floor);
+            near.fold(f64::INFINITY, f64::min)
+        })
+        .collect();
+    moved.sort_by(f64::total_cmp);
+    let q = |p: f64| moved[((moved.len() - 1) as f64 * p) as usize];
+    eprintln!(
+        "{name}: moved median {:.3} p99 {:.3} max {:.3} m",
+        q(0.5),
+        q(0.99),
+        q(1.0)
+    );
+    // Measured: medians 2-3 cm, 99th percentiles 0.08-0.29 m, largest
+    // 0.18-0.47 m on CMC1-4 and 0.78 m on CMC5 (a track that jumped 0.5 m
+    // in one frame and back, smoothed out).
+    assert!(q(0.5) < 0.05 && q(0.99) < 0.35 && q(1.0) < 1.0, "{name}");
+    assert_eq!(
+        batch.len(),
+        online.len() + summary.gap_rows,
+        "{name}: rows are the online ones plus the gap rows"
+    );
+    assert!(
+        b.tracks_output + summary.joins == on.tracks_output,
+        "{name}"
+    );
+    assert_eq!(b.rows_output, batch.len(), "{name}");
+    eprintln!("{name}: {summary:?}");
 }
 
 /// CMC1 and CMC2 against ground truth, with the defaults and with the box

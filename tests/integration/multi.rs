@@ -251,3 +251,26 @@ fn online_multi_runs_feed_the_batch_pass_each_identity_once() {
     pipeline::run(&cfg, &pipeline::RunOptions::default()).unwrap();
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// The batch pass takes a lagged multi run (issue 22 with issue 23): the
+/// tracker keeps the states of the frames its lag holds back, and the pass
+/// records each frame when it is output. Were a frame's states recorded
+/// against another frame, the smoothed rows would sit a frame's walk away
+/// from the online ones, and the checks of
+/// `batch::the_batch_pass_keeps_every_online_row_and_moves_it_little` fail.
+#[test]
+fn lagged_multi_runs_get_the_batch_pass() {
+    for name in ["cmc2", "cmc5", "shelf"] {
+        if name == "shelf" && shared("data/shelf", "lagged_multi_runs_get_the_batch_pass").is_none()
+        {
+            continue;
+        }
+        let dir = temp(&format!("{name}-batch"));
+        let mut cfg = config(name, &dir, None, &[]);
+        // Unset: a batch run's default lag (4 frames) applies.
+        assert!(cfg.tracker.lag.is_none());
+        super::batch::all_on(&mut cfg);
+        super::batch::keeps_every_online_row(name, &cfg, &dir);
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}

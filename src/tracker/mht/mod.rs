@@ -34,9 +34,8 @@ use std::sync::Arc;
 pub struct Entry {
     /// The track (its `id` is the label).
     pub track: Track,
-    /// The estimates of the last frames, oldest first, at most `lag + 1`:
-    /// `None` for a frame in which the track was not output.
-    pub recent: Vec<Option<Arc<TrackEstimate>>>,
+    /// The last frames, oldest first, at most `lag + 1`.
+    pub recent: Vec<Past>,
     /// The frame in which the track died, for an entry that only carries
     /// its recent estimates to the lagged output.
     pub died: Option<i64>,
@@ -66,18 +65,42 @@ impl Entry {
         self.died.is_none()
     }
 
-    /// Appends this frame's estimate, keeping the last `lag + 1`.
-    pub fn record(&mut self, estimate: Option<TrackEstimate>, lag: usize) {
-        self.recent.push(estimate.map(Arc::new));
+    /// Appends this frame's estimate and, when `state` is given, a copy of
+    /// the track's state; keeps the last `lag + 1`.
+    pub fn record(&mut self, estimate: Option<TrackEstimate>, state: Option<Track>, lag: usize) {
+        self.recent.push(Past {
+            estimate: estimate.map(Arc::new),
+            state: state.map(Arc::new),
+        });
         let excess = self.recent.len().saturating_sub(lag + 1);
         self.recent.drain(..excess);
     }
 
+    /// The frame of `back` frames ago (0: this frame's).
+    fn past(&self, back: usize) -> Option<&Past> {
+        let n = self.recent.len();
+        (back < n).then(|| &self.recent[n - 1 - back])
+    }
+
     /// The estimate of `back` frames ago (0: this frame's).
     pub fn estimate(&self, back: usize) -> Option<&TrackEstimate> {
-        let n = self.recent.len();
-        (back < n).then(|| self.recent[n - 1 - back].as_deref())?
+        self.past(back)?.estimate.as_deref()
     }
+
+    /// The state of `back` frames ago, if it was kept.
+    pub fn state(&self, back: usize) -> Option<&Track> {
+        self.past(back)?.state.as_deref()
+    }
+}
+
+/// One frame of an entry's past, held for the lagged output.
+#[derive(Debug, Clone, Default)]
+pub struct Past {
+    /// Its estimate (`None`: the track was not output in that frame).
+    pub estimate: Option<Arc<TrackEstimate>>,
+    /// Its state after that frame, kept only when the caller asks for the
+    /// lagged frames' states (a batch pass records them).
+    pub state: Option<Arc<Track>>,
 }
 
 /// The merge key of an entry of `label` with pick history `history` (see

@@ -190,6 +190,9 @@ pub struct Tracker {
     /// applied clock offsets); empty when every camera is taken at the
     /// frame's time.
     shifts: Vec<f64>,
+    /// Multi mode: whether each entry keeps its states of the lagged
+    /// frames beside their estimates ([`Tracker::keep_lagged_states`]).
+    keep_states: bool,
     /// The hypotheses of the multi-hypothesis mode (`None` in the single
     /// mode).
     multi: Option<multi::Multi>,
@@ -275,6 +278,7 @@ impl Tracker {
             applied: Vec::new(),
             trace: None,
             shifts: Vec::new(),
+            keep_states: false,
             multi: (params.mode == crate::tracker::params::Mode::Multi).then(multi::Multi::default),
         }
     }
@@ -396,6 +400,32 @@ impl Tracker {
     /// each with its frame number; call it at the end of a run (or of a
     /// stretch the caller will not step through). Empty without a lag.
     pub fn flush(&mut self) -> Vec<(i64, Vec<TrackEstimate>)> {
+        (self.flush_multi().into_iter())
+            .map(|(n, estimates, _)| (n, estimates))
+            .collect()
+    }
+
+    /// From now on, keep the tracks' states of the frames a lag holds back,
+    /// so that [`Tracker::output_states`] and
+    /// [`Tracker::flush_with_states`] can give them (a batch pass records
+    /// them). Costs a copy of every track per frame and hypothesis entry.
+    pub fn keep_lagged_states(&mut self) {
+        self.keep_states = true;
+    }
+
+    /// The tracks as they were after the frame [`Tracker::output_frame`]
+    /// names: [`Tracker::tracks`] without a lag; with one, the states the
+    /// best hypotheses hold for that frame (empty unless
+    /// [`Tracker::keep_lagged_states`] was called before).
+    pub fn output_states(&self) -> &[Track] {
+        match &self.multi {
+            Some(m) if self.output_lag() > 0 => m.output_states(),
+            _ => &self.tracks,
+        }
+    }
+
+    /// [`Tracker::flush`] with each frame's [`Tracker::output_states`].
+    pub fn flush_with_states(&mut self) -> Vec<(i64, Vec<TrackEstimate>, Vec<Track>)> {
         self.flush_multi()
     }
 

@@ -40,12 +40,30 @@ pub(super) struct Multi {
     /// The frame the last step's estimates belong to (`None` while the
     /// first `lag` frames fill the window).
     output: Option<i64>,
+    /// The states of that frame when they are kept.
+    output_states: Vec<Track>,
 }
 
 impl Multi {
     /// The frame the last step's estimates belong to.
     pub(super) fn output_frame(&self) -> Option<i64> {
         self.output
+    }
+
+    /// The states of [`Multi::output_frame`]'s frame, when kept.
+    pub(super) fn output_states(&self) -> &[Track] {
+        &self.output_states
+    }
+
+    /// The kept states of `back` frames ago of every cluster's best
+    /// hypothesis, by id.
+    pub(super) fn states(&self, back: usize) -> Vec<Track> {
+        let mut out: Vec<Track> = (self.clusters.iter())
+            .flat_map(|c| c.best().entries.iter().map(|&e| &c.entries[e as usize]))
+            .filter_map(|e| e.state(back).cloned())
+            .collect();
+        out.sort_by_key(|t| t.id);
+        out
     }
 }
 
@@ -729,14 +747,14 @@ impl Tracker {
             let parent = &parents[ch.parent as usize];
             if ch.picks.is_empty() {
                 let mut e = parent.clone();
-                e.record(None, lag);
+                e.record(None, None, lag);
                 return e;
             }
             if ch.picks.iter().all(|&p| p == DEAD) {
                 let mut e = parent.clone();
                 e.track.misses += 1;
                 e.died = Some(self.frame);
-                e.record(None, lag);
+                e.record(None, None, lag);
                 return e;
             }
             let mut t = predicted[ch.parent as usize]
@@ -800,6 +818,7 @@ impl Tracker {
                 t.misses += 1;
             }
             let estimate = self.estimate_of(&t);
+            let state = self.keep_states.then(|| t.clone());
             let mut e = Entry {
                 track: t,
                 recent: parent.recent.clone(),
@@ -807,7 +826,7 @@ impl Tracker {
                 duplicate: false,
                 history: ch.history.clone(),
             };
-            e.record(estimate, lag);
+            e.record(estimate, state, lag);
             e
         };
         let keypoints = parents.first().map_or(0, |e| e.track.keypoints.len());
@@ -859,7 +878,7 @@ impl Tracker {
                     e.died = Some(self.frame);
                     e.duplicate = !lost(&e.track);
                     if let Some(last) = e.recent.last_mut() {
-                        *last = None;
+                        *last = Default::default();
                     }
                     cluster.entries.push(e);
                     (cluster.entries.len() - 1) as u32
@@ -1088,7 +1107,8 @@ impl Tracker {
                 duplicate: false,
                 history: remembered(&[], &[], self.params.history_frames),
             };
-            entry.record(estimate, self.params.lag());
+            let state = self.keep_states.then(|| track.clone());
+            entry.record(estimate, state, self.params.lag());
             // Each box of the newborn after the first replaces a clutter
             // detection with one that agrees with the others.
             let odds = (self.params.birth_probability / (1.0 - self.params.birth_probability)).ln()
@@ -1130,6 +1150,9 @@ impl Tracker {
         if multi.pending.len() > lag {
             multi.output = multi.pending.pop_front();
             out = best_estimates(multi, lag);
+            if self.keep_states {
+                multi.output_states = multi.states(lag);
+            }
         }
         drop_spent(multi, self.frame + 1 - lag as i64);
         out
@@ -1138,7 +1161,7 @@ impl Tracker {
     /// Ends a run with `lag`: the estimates of the frames still held back,
     /// oldest first, as the best hypotheses see them now. The tracker then
     /// goes on as after a fresh start of its output window.
-    pub(super) fn flush_multi(&mut self) -> Vec<(i64, Vec<TrackEstimate>)> {
+    pub(super) fn flush_multi(&mut self) -> Vec<(i64, Vec<TrackEstimate>, Vec<Track>)> {
         let Some(mut multi) = self.multi.take() else {
             return Vec::new();
         };
@@ -1147,7 +1170,10 @@ impl Tracker {
         let out = pending
             .into_iter()
             .enumerate()
-            .map(|(i, frame)| (frame, best_estimates(&multi, n - 1 - i)))
+            .map(|(i, frame)| {
+                let back = n - 1 - i;
+                (frame, best_estimates(&multi, back), multi.states(back))
+            })
             .collect();
         multi.output = None;
         drop_spent(&mut multi, self.frame + 1);
