@@ -239,8 +239,8 @@ pub struct TrackerParams {
     /// The association: `"multi"` keeps weighted hypotheses of joint
     /// assignments across all cameras (`src/tracker/mht/`); `"single"` keeps
     /// one best assignment, solved camera by camera (the fastest, for
-    /// extreme scale). Default `"single"` until `multi` observes camera
-    /// health, clock offsets, appearance and the trace (docs/mht.md).
+    /// extreme scale). Default `"single"`: `multi` still loses one pair of
+    /// identities on plain CMC2 FairMOT (docs/mht.md).
     pub mode: Mode,
     /// Multi-hypothesis: most hypotheses kept per cluster of interacting
     /// tracks. Default 64.

@@ -932,7 +932,7 @@ const TRACKER: &[Key] = &[
         default: r##""single""##,
         note: r##""##,
         valid: r##""##,
-        doc: r##"`"single"`: one best assignment solved camera by camera, the fastest; `"multi"`: weighted hypotheses of joint assignments of every track to at most one box per camera, drawn by Gibbs sampling, weighed by the multi-camera likelihood with occlusion-aware detection probabilities, far better on crowded or incomplete boxes (`docs/mht.md`). `multi` does not yet observe camera health, `[[clock]]` offsets or time stamps, learn appearance or write the trace; it becomes the default when it does."##,
+        doc: r##"`"single"`: one best assignment solved camera by camera, the fastest; `"multi"`: weighted hypotheses of joint assignments of every track to at most one box per camera, drawn by Gibbs sampling, weighed by the multi-camera likelihood with occlusion-aware detection probabilities, far better on crowded or incomplete boxes (`docs/mht.md`). Camera health, `[[clock]]` offsets and time stamps, appearance, the trace and the batch pass work in both; `multi` is not yet the default (it loses one pair of identities on plain CMC2 FairMOT, `docs/mht.md`)."##,
     },
     Key {
         key: "hypotheses",
