@@ -273,6 +273,7 @@ pub fn sample(
     let mut sums = vec![0.0; cams];
     let mut picks = vec![MISS; cams];
     let mut weights: Vec<f64> = Vec::new();
+    let mut exps: Vec<f64> = Vec::new();
     for _ in 0..sweeps {
         for i in 0..n {
             // Release the track's own picks; what stays held is the others'.
@@ -321,6 +322,19 @@ pub fn sample(
             for s in 0..cams {
                 let k = i * cams + s;
                 let options = &p.options[p.start[k] as usize..p.start[k + 1] as usize];
+                // One free option (the miss, at least, always is) leaves no
+                // choice: its weight is not needed. The draw is taken all
+                // the same, so that the stream does not depend on it.
+                let mut free_options = options.iter().filter(|o| free(&holder, s, o.0));
+                let only = match (free_options.next(), free_options.next()) {
+                    (Some(&(j, _)), None) => Some(j),
+                    _ => None,
+                };
+                if let Some(j) = only {
+                    rng.uniform();
+                    picks[s] = j;
+                    continue;
+                }
                 weights.clear();
                 let mut best = f64::NEG_INFINITY;
                 for &(j, w) in options {
@@ -333,15 +347,18 @@ pub fn sample(
                     best = best.max(v);
                     weights.push(v);
                 }
-                let total: f64 = weights.iter().map(|v| (v - best).exp()).sum();
+                // Each weight's exponential once, for the sum and the pick.
+                exps.clear();
+                exps.extend(weights.iter().map(|v| (v - best).exp()));
+                let total: f64 = exps.iter().sum();
                 let mut u = rng.uniform() * total;
                 let mut chosen = MISS;
-                for (&(j, _), &v) in options.iter().zip(&weights) {
+                for ((&(j, _), &v), &e) in options.iter().zip(&weights).zip(&exps) {
                     if v == f64::NEG_INFINITY {
                         continue;
                     }
                     chosen = j;
-                    u -= (v - best).exp();
+                    u -= e;
                     if u < 0.0 {
                         break;
                     }
