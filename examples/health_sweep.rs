@@ -177,15 +177,21 @@ fn table(cases: &[Case]) -> (String, usize) {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "| fault | area | seed | faulty camera ends | healthy cameras, protected | healthy cameras, unprotected | MOTA protected | MOTA unprotected | difference |"
+        "| fault | area | seed | faulty camera ends | first flagged | healthy cameras, protected | healthy cameras, unprotected | MOTA protected | MOTA unprotected | difference |"
     );
-    let _ = writeln!(out, "|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(out, "|---|---|---|---|---|---|---|---|---|---|");
     let mut failures = 0;
     let mut worst: f64 = f64::INFINITY;
     for c in cases {
         let faulty = c
             .faulty
             .map_or("—".to_string(), |k| ended(&c.protected.cameras[k]));
+        // The detection latency: the frame of the faulty camera's first
+        // change of state (protected run).
+        let first = c
+            .faulty
+            .and_then(|k| c.protected.cameras[k].events.first())
+            .map_or("—".to_string(), |e| e.frame.to_string());
         // A healthy camera must end `ok` (in the protected run, the
         // default); every state it left and came back from is shown.
         let healthy = |run: &Outcome| {
@@ -216,12 +222,13 @@ fn table(cases: &[Case]) -> (String, usize) {
         }
         let _ = writeln!(
             out,
-            "| {} | {}x{} | {} | {} | {} | {} | {:.2} | {:.2} | {:+.2}{} |",
+            "| {} | {}x{} | {} | {} | {} | {} | {} | {:.2} | {:.2} | {:+.2}{} |",
             c.fault.as_deref().unwrap_or("none"),
             c.area[0],
             c.area[1],
             c.seed,
             faulty,
+            first,
             healthy(&c.protected),
             healthy(&c.unprotected),
             c.protected.mota,

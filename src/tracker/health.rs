@@ -6,7 +6,10 @@
 //! Every statistic is exponentially forgotten per sample with a window of
 //! `health_window` samples (matches for the residuals, visible tracks for
 //! the matched fraction), so it holds about the same evidence whatever the
-//! frame rate and the crowd. Real detections never fit the measurement
+//! frame rate and the crowd; the residuals and partner angles come from
+//! frames on a time budget (`SAMPLE_PERIOD`: every second frame at 25
+//! fps), each sample standing for the frames since the last. Real
+//! detections never fit the measurement
 //! model exactly (CMC's normalised innovations average far from the
 //! chi-square's 4, and differ between cameras), so a camera is compared with
 //! the median of the other cameras, which see the same people through the
@@ -142,6 +145,18 @@ const PAIR_MIN_SPEED: f64 = 0.05;
 /// others' residuals against them move, but not their floor points against
 /// each other's.
 const CONFIRM_SIGMAS: f64 = 2.0;
+/// Seconds between the frames whose residuals and partner angles are
+/// sampled (and their tests decided), at least, by elapsed time: every
+/// second frame at 25 fps, every frame at 4 or 10 fps. Faults last
+/// seconds, and neighbouring frames of a fast camera hold nearly the same
+/// evidence, so a sample stands for the frames since the last
+/// ([`Forget::repeated`]): the windows hold the same time and weight as
+/// with every frame. Chosen over the sweep of docs/health.md (issue 25):
+/// at 0.08 s no case's protected MOTA moves by more than 0.4 and most
+/// detections by at most a frame; at 0.1 s two large bumps were released
+/// as `lagging` (12.8 and 8.2 MOTA points lost), at 0.2 s three cases fail.
+const SAMPLE_PERIOD: f64 = 0.08;
+
 /// Identical non-empty detection lists in a row that make a camera `frozen`:
 /// a real detector's boxes never repeat to the bit, but a video may hold a
 /// duplicated frame or two.
@@ -179,6 +194,47 @@ fn chernoff_below(k: f64, n: f64, p: f64) -> f64 {
     (-n * (term(q, p) + term(1.0 - q, 1.0 - p))).exp()
 }
 
+/// The forgetting of one sample that stands for `g` samples in a row
+/// (itself repeated: the frames between two sampled frames, see
+/// [`SAMPLE_PERIOD`]): a sum becomes `l * sum + a * x` and a sum of
+/// squared weights `l2 * sum + b * weight^2`, with `l = lambda^g`, `a` and
+/// `b` the sums of `lambda^i` and `lambda^(2i)` over `i < g`. For one
+/// sample (`g = 1`) it is `lambda * sum + x` to the bit.
+#[derive(Debug, Clone, Copy)]
+struct Forget {
+    l: f64,
+    l2: f64,
+    a: f64,
+    b: f64,
+}
+
+impl Forget {
+    /// One sample forgetting by `lambda`.
+    fn per_sample(lambda: f64) -> Forget {
+        Forget {
+            l: lambda,
+            l2: lambda * lambda,
+            a: 1.0,
+            b: 1.0,
+        }
+    }
+
+    /// One sample standing for `g` of them.
+    fn repeated(lambda: f64, g: f64) -> Forget {
+        if g <= 1.0 {
+            return Forget::per_sample(lambda);
+        }
+        let l = lambda.powf(g);
+        let sum = |q: f64, qg: f64| if q < 1.0 { (1.0 - qg) / (1.0 - q) } else { g };
+        Forget {
+            l,
+            l2: l * l,
+            a: sum(lambda, l),
+            b: sum(lambda * lambda, l * l),
+        }
+    }
+}
+
 /// Exponentially weighted moments of a scalar.
 #[derive(Debug, Clone, Copy, Default)]
 struct Moments {
@@ -191,17 +247,17 @@ struct Moments {
 }
 
 impl Moments {
-    fn add(&mut self, x: f64, lambda: f64) {
-        self.add_weighted(x, 1.0, lambda);
+    fn add(&mut self, x: f64, f: Forget) {
+        self.add_weighted(x, 1.0, f);
     }
 
     /// A sample of weight `weight` (the inverse of its variance, up to a
     /// common factor).
-    fn add_weighted(&mut self, x: f64, weight: f64, lambda: f64) {
-        self.w = lambda * self.w + weight;
-        self.w2 = lambda * lambda * self.w2 + weight * weight;
-        self.s = lambda * self.s + weight * x;
-        self.s2 = lambda * self.s2 + weight * x * x;
+    fn add_weighted(&mut self, x: f64, weight: f64, f: Forget) {
+        self.w = f.l * self.w + weight * f.a;
+        self.w2 = f.l2 * self.w2 + weight * weight * f.b;
+        self.s = f.l * self.s + weight * x * f.a;
+        self.s2 = f.l * self.s2 + weight * x * x * f.a;
     }
 
     fn mean(&self) -> f64 {
@@ -242,14 +298,14 @@ struct PairLag {
 }
 
 impl PairLag {
-    fn add(&mut self, r: f64, v: f64, lambda: f64) {
-        self.w = lambda * self.w + 1.0;
-        self.w2 = lambda * lambda * self.w2 + 1.0;
-        self.sv = lambda * self.sv + v;
-        self.sr = lambda * self.sr + r;
-        self.svv = lambda * self.svv + v * v;
-        self.srv = lambda * self.srv + r * v;
-        self.srr = lambda * self.srr + r * r;
+    fn add(&mut self, r: f64, v: f64, f: Forget) {
+        self.w = f.l * self.w + f.a;
+        self.w2 = f.l2 * self.w2 + f.b;
+        self.sv = f.l * self.sv + v * f.a;
+        self.sr = f.l * self.sr + r * f.a;
+        self.svv = f.l * self.svv + v * v * f.a;
+        self.srv = f.l * self.srv + r * v * f.a;
+        self.srr = f.l * self.srr + r * r * f.a;
     }
 
     fn samples(&self) -> f64 {
@@ -310,16 +366,16 @@ struct ImageLag {
 }
 
 impl ImageLag {
-    fn add(&mut self, r: [f64; 2], v: [f64; 2], weight: f64, lambda: f64) {
-        self.w = lambda * self.w + weight;
-        self.w2 = lambda * lambda * self.w2 + weight * weight;
+    fn add(&mut self, r: [f64; 2], v: [f64; 2], weight: f64, f: Forget) {
+        self.w = f.l * self.w + weight * f.a;
+        self.w2 = f.l2 * self.w2 + weight * weight * f.b;
         for k in 0..2 {
-            self.sv[k] = lambda * self.sv[k] + weight * v[k];
-            self.sr[k] = lambda * self.sr[k] + weight * r[k];
+            self.sv[k] = f.l * self.sv[k] + weight * v[k] * f.a;
+            self.sr[k] = f.l * self.sr[k] + weight * r[k] * f.a;
         }
-        self.svv = lambda * self.svv + weight * (v[0] * v[0] + v[1] * v[1]);
-        self.srv = lambda * self.srv + weight * (r[0] * v[0] + r[1] * v[1]);
-        self.srr = lambda * self.srr + weight * (r[0] * r[0] + r[1] * r[1]);
+        self.svv = f.l * self.svv + weight * (v[0] * v[0] + v[1] * v[1]) * f.a;
+        self.srv = f.l * self.srv + weight * (r[0] * v[0] + r[1] * v[1]) * f.a;
+        self.srr = f.l * self.srr + weight * (r[0] * r[0] + r[1] * r[1]) * f.a;
     }
 
     fn samples(&self) -> f64 {
@@ -401,6 +457,17 @@ struct CameraState {
 }
 
 impl CameraState {
+    /// Whether a frame without new samples may change the camera's state:
+    /// when it is not `ok`, or its detections repeat, or it is in a run of
+    /// frames matching under a quarter of what it could see (the frozen
+    /// and dead tests count every frame).
+    fn may_change(&self) -> bool {
+        self.on
+            && (self.status.is_some_and(|st| st != CameraStatus::Ok)
+                || self.repeats > 0
+                || self.run_frames > 0)
+    }
+
     /// Whether the camera is in good standing (`ok` or `lagging`, whose
     /// boxes are of the right people, only late): only such cameras serve
     /// as the others that a camera is compared with.
@@ -685,6 +752,15 @@ pub struct Health {
     judges: Vec<bool>,
     frame: i64,
     first: Option<i64>,
+    /// Frames between sampled frames, at least: [`SAMPLE_PERIOD`] at the
+    /// frame rate ([`Health::begin_frame`]).
+    stride: f64,
+    /// The last sampled frame, and whether this frame is one.
+    sampled_at: Option<i64>,
+    sampling: bool,
+    /// This sampled frame's forgetting of the windowed and of the
+    /// long-run sums (each sample stands for the frames since the last).
+    forget: [Forget; 2],
 }
 
 /// Where a camera's matched box puts a person on the floor.
@@ -838,6 +914,10 @@ impl Health {
             judges: Vec::new(),
             frame: 0,
             first: None,
+            stride: SAMPLE_PERIOD * params.fps,
+            sampled_at: None,
+            sampling: true,
+            forget: [Forget::per_sample(0.0); 2],
         }
     }
 
@@ -860,11 +940,29 @@ impl Health {
         &self.changed
     }
 
-    /// Starts a frame: notes which cameras are on and whether their
-    /// detections repeat last frame's exactly.
+    /// Starts a frame: notes which cameras are on, whether their
+    /// detections repeat last frame's exactly, and whether the frame's
+    /// residuals are sampled (by elapsed time since the last sampled one).
     pub fn begin_frame(&mut self, frame: &Frame) {
         self.frame = frame.number;
         self.first.get_or_insert(frame.number);
+        // By elapsed time (frame numbers at the frame rate), so that the
+        // samples come at the same rate whatever the fps; a frame number
+        // that went back starts again.
+        let gap = self
+            .sampled_at
+            .map(|at| (frame.number as f64) - (at as f64));
+        self.sampling = gap.is_none_or(|g| !(0.0..self.stride - 1e-9).contains(&g));
+        if self.sampling {
+            self.sampled_at = Some(frame.number);
+            // A sample stands for the frames since the last sampled one,
+            // no more than the stride (a gap in the frames held none).
+            let g = gap.unwrap_or(1.0).clamp(1.0, self.stride.ceil().max(1.0));
+            self.forget = [
+                Forget::repeated(self.lambda, g),
+                Forget::repeated(self.baseline_lambda(), g),
+            ];
+        }
         self.changed.clear();
         self.seen.clear();
         self.floor.clear();
@@ -907,14 +1005,13 @@ impl Health {
         assoc: &Association,
         scratch: &AssocScratch,
     ) {
-        let lambda = self.lambda;
+        let [lambda, base] = self.forget;
         let n = tracks.len();
         if self.seen.len() != self.cameras.len() * n {
             self.seen.clear();
             self.seen.resize(self.cameras.len() * n, 0);
             self.tracks = n;
         }
-        let base = self.baseline_lambda();
         let Some(s) = self.cameras.get_mut(c) else {
             return;
         };
@@ -934,6 +1031,10 @@ impl Health {
                 continue;
             };
             seen[m.track] |= 2;
+            // Between sampled frames only what the `dead` test counts.
+            if !self.sampling {
+                continue;
+            }
             let cand = &cands[m.candidate];
             if cand.floor.iter().all(|v| v.is_finite()) {
                 let from = [camera.centre.x, camera.centre.y];
@@ -987,7 +1088,7 @@ impl Health {
     /// The matched fraction and the `dead` run of every camera that was on,
     /// counted over the tracks that it could see and another camera matched.
     fn count_matches(&mut self) {
-        let (n, lambda) = (self.tracks, self.lambda);
+        let (n, lambda) = (self.tracks, Forget::per_sample(self.lambda));
         let cams = self.cameras.len();
         if n == 0 || self.seen.len() < cams * n {
             return;
@@ -1053,7 +1154,7 @@ impl Health {
     fn agreement(&mut self) {
         let mut floor = std::mem::take(&mut self.floor);
         floor.sort_unstable_by_key(|m| (m.track, m.camera));
-        let (lambda, base) = (self.lambda, self.baseline_lambda());
+        let [lambda, base] = self.forget;
         let mut judges = std::mem::take(&mut self.judges);
         judges.clear();
         judges.extend(self.cameras.iter().map(CameraState::judges));
@@ -1132,7 +1233,13 @@ impl Health {
     /// Decides every camera's state at the end of the frame.
     pub fn end_frame(&mut self) {
         self.count_matches();
-        self.agreement();
+        if self.sampling {
+            self.agreement();
+        } else if !self.cameras.iter().any(CameraState::may_change) {
+            // No new residuals or angles, and nothing the frozen and dead
+            // tests count moved: every state stays.
+            return;
+        }
         let frame = self.frame;
         for s in self.cameras.iter_mut().filter(|s| s.on) {
             let enough = |m: &Moments| m.samples() >= MIN_SAMPLES;
@@ -1365,7 +1472,7 @@ mod tests {
     fn moments_of_a_constant_have_no_error() {
         let mut m = Moments::default();
         for _ in 0..50 {
-            m.add(3.0, 0.99);
+            m.add(3.0, Forget::per_sample(0.99));
         }
         assert!((m.mean() - 3.0).abs() < 1e-12);
         assert!(m.std_error() < 1e-6);
@@ -1385,7 +1492,7 @@ mod tests {
                 0.3 - 0.08 * v[0] + 0.07 * uniform(),
                 -0.08 * v[1] + 0.07 * uniform(),
             ];
-            f.add(r, v, 1.0, 0.99);
+            f.add(r, v, 1.0, Forget::per_sample(0.99));
         }
         let (lag, se) = f.lag();
         assert!((lag - 0.08).abs() < 4.0 * se, "lag {lag} se {se}");
@@ -1402,7 +1509,7 @@ mod tests {
             // noise of 0.07 rad; angular velocities up to 1 rad/s.
             let v = 2.0 * uniform();
             let r = 0.3 + 0.08 * v + 0.07 * uniform();
-            f.add(r, v, 0.99);
+            f.add(r, v, Forget::per_sample(0.99));
         }
         let (lag, se) = f.lag();
         assert!((lag - 0.08).abs() < 4.0 * se, "lag {lag} se {se}");
@@ -1496,9 +1603,9 @@ mod tests {
                 let spin = rng.normal();
                 let x = 0.02 * rng.normal() + if i > samples / 2 { moved } else { 0.0 };
                 let weight = 0.5 + rng.uniform();
-                p.now.add_weighted(x, weight, 0.99);
-                p.base.add_weighted(x, weight, 0.999);
-                p.lag.add(x + late * spin, spin, 0.99);
+                p.now.add_weighted(x, weight, Forget::per_sample(0.99));
+                p.base.add_weighted(x, weight, Forget::per_sample(0.999));
+                p.lag.add(x + late * spin, spin, Forget::per_sample(0.99));
             }
             cameras[0].partners.push(p);
         }
@@ -1621,6 +1728,94 @@ mod tests {
         for (y, x) in [(f64::NAN, 1.0), (1.0, f64::NAN), (f64::INFINITY, 1.0)] {
             let (got, want) = (small_angle(y, x), y.atan2(x));
             assert!(got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()));
+        }
+    }
+
+    #[test]
+    fn a_repeated_sample_is_the_sample_added_that_many_times() {
+        for lambda in [0.0, 0.5, 0.99, 0.999] {
+            for g in 1..=6u32 {
+                let (mut once, mut each) = (Moments::default(), Moments::default());
+                let (mut lag_once, mut lag_each) = (PairLag::default(), PairLag::default());
+                let repeated = Forget::repeated(lambda, f64::from(g));
+                for (k, x) in [0.3, -1.2, 2.5, 0.7].into_iter().enumerate() {
+                    let weight = 0.5 + k as f64;
+                    once.add_weighted(x, weight, repeated);
+                    lag_once.add(x, 2.0 * x + 1.0, repeated);
+                    for _ in 0..g {
+                        each.add_weighted(x, weight, Forget::per_sample(lambda));
+                        lag_each.add(x, 2.0 * x + 1.0, Forget::per_sample(lambda));
+                    }
+                }
+                let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs().max(1.0);
+                let (a, b) = (once, each);
+                assert!(
+                    close(a.w, b.w) && close(a.w2, b.w2) && close(a.s, b.s) && close(a.s2, b.s2),
+                    "lambda {lambda} g {g}: {a:?} {b:?}"
+                );
+                let (a, b) = (lag_once, lag_each);
+                assert!(
+                    close(a.w2, b.w2) && close(a.srv, b.srv) && close(a.svv, b.svv),
+                    "lambda {lambda} g {g}: {a:?} {b:?}"
+                );
+            }
+        }
+        // One sample forgets as the plain update does, to the bit.
+        let mut m = Moments::default();
+        let (mut w, mut w2, mut sum) = (0.0f64, 0.0f64, 0.0f64);
+        for x in [0.25, 1.5, -3.0] {
+            m.add_weighted(x, 0.7, Forget::repeated(0.99, 1.0));
+            w = 0.99 * w + 0.7;
+            w2 = 0.99 * 0.99 * w2 + 0.7 * 0.7;
+            sum = 0.99 * sum + 0.7 * x;
+        }
+        assert_eq!(
+            [m.w, m.w2, m.s].map(f64::to_bits),
+            [w, w2, sum].map(f64::to_bits)
+        );
+    }
+
+    #[test]
+    fn frames_are_sampled_by_elapsed_time() {
+        let sampled = |fps: f64, numbers: &[i64]| {
+            let params = HealthParams {
+                window: 100.0,
+                sigmas: 5.0,
+                protect: true,
+                fps,
+            };
+            let mut h = Health::new(2, params);
+            let mut out = Vec::new();
+            for &n in numbers {
+                h.begin_frame(&Frame::new(n, vec![None, None]));
+                if h.sampling {
+                    out.push((n, h.forget[0].a));
+                }
+                h.end_frame();
+            }
+            out
+        };
+        let every = |fps: f64| -> Vec<i64> {
+            let frames: Vec<i64> = (0..10).collect();
+            sampled(fps, &frames).iter().map(|s| s.0).collect()
+        };
+        // At 25 fps every second frame (0.08 s apart), at 30 fps every
+        // third (0.1 s), at 4 or 10 fps every one.
+        assert_eq!(every(25.0), [0, 2, 4, 6, 8]);
+        assert_eq!(every(30.0), [0, 3, 6, 9]);
+        assert_eq!(every(4.0), (0..10).collect::<Vec<_>>());
+        assert_eq!(every(10.0), (0..10).collect::<Vec<_>>());
+        // A sample stands for the frames since the last, at most a stride's
+        // (three at 30 fps), and one after a frame number that went back.
+        let lambda: f64 = 0.99;
+        let three = 1.0 + lambda + lambda * lambda;
+        let got = sampled(30.0, &[0, 1, 2, 3, 40, 41, 43, 7]);
+        assert_eq!(
+            got.iter().map(|s| s.0).collect::<Vec<_>>(),
+            [0, 3, 40, 43, 7]
+        );
+        for (s, want) in got.iter().zip([1.0, three, three, three, 1.0]) {
+            assert!((s.1 - want).abs() < 1e-12, "{got:?}");
         }
     }
 
