@@ -135,90 +135,134 @@ pub fn constrain(
     marginals: bool,
 ) -> Vec<Matrix3<f64>> {
     let n = means.len();
-    let prior: Vec<Vector3<f64>> = means.to_vec();
-    let precision: Vec<Matrix3<f64>> = covs
-        .iter()
-        .map(|c| {
-            c.try_inverse()
-                .filter(|p| p.iter().all(|v| v.is_finite()))
-                .unwrap_or_else(|| Matrix3::identity() * VAGUE_PRECISION)
-        })
-        .collect();
     let mut marginal = covs.to_vec();
     if bones.iter().all(Option::is_none) {
         return marginal;
     }
-    let mut h = vec![Matrix3::zeros(); n];
-    let mut g = vec![Vector3::zeros(); n];
-    // Per joint: the coupling block with its parent.
-    let mut couple = vec![Matrix3::zeros(); n];
-    let mut inv = vec![Matrix3::zeros(); n];
+    let prior: Vec<V3> = means.iter().map(|m| [m.x, m.y, m.z]).collect();
+    let mut x = prior.clone();
+    let precision: Vec<Sym> = covs
+        .iter()
+        .map(|c| {
+            c.try_inverse()
+                .filter(|p| p.iter().all(|v| v.is_finite()))
+                .map_or(
+                    [
+                        VAGUE_PRECISION,
+                        0.0,
+                        0.0,
+                        VAGUE_PRECISION,
+                        0.0,
+                        VAGUE_PRECISION,
+                    ],
+                    |p| sym_of(&p),
+                )
+        })
+        .collect();
+    // The Newton system, solved on the tree. Every block is a symmetric
+    // 3x3 (six numbers); a bone's Hessian block is `alpha u u^T + beta I`
+    // (the coupling with its parent is minus that), kept as (alpha, beta,
+    // u) so that folding a joint into its parent and the step back take a
+    // few vector products instead of 3x3 matrix products.
+    let mut h = vec![[0.0; 6]; n];
+    let mut g = vec![[0.0; 3]; n];
+    let mut coupling: Vec<Option<(f64, f64, V3)>> = vec![None; n];
+    let mut inv = vec![[0.0; 6]; n];
+    let mut step = vec![[0.0; 3]; n];
+    let finish = |x: &[V3], means: &mut [Vector3<f64>]| {
+        for (m, x) in means.iter_mut().zip(x) {
+            *m = Vector3::new(x[0], x[1], x[2]);
+        }
+    };
     // The last pass only computes the marginals at the final point: its
     // step is below the tolerance, or the iterations are spent.
     for pass in 0..=ITERATIONS {
         for j in 0..n {
             h[j] = precision[j];
-            g[j] = precision[j] * (means[j] - prior[j]);
-            couple[j] = Matrix3::zeros();
+            g[j] = sym_mul(&precision[j], &sub(&x[j], &prior[j]));
+            coupling[j] = None;
         }
         for j in 0..n {
             let (Some(p), Some((length, var))) = (tree.parent[j], bones[j]) else {
                 continue;
             };
-            let d = means[j] - means[p];
-            let norm = d.norm();
+            let d = sub(&x[j], &x[p]);
+            let norm = dot(&d, &d).sqrt();
             if norm < 1e-9 {
                 continue;
             }
-            let u = d / norm;
+            let u = d.map(|v| v / norm);
             let residual = norm - length;
             // The Hessian of (|d| - L)^2 / 2 var: u u^T / var, plus the
-            // curvature of |d| across the bone where it pulls (a stretched
-            // bone; a compressed one's would make the system indefinite).
-            let across = Matrix3::identity() - u * u.transpose();
-            let block = (u * u.transpose() + across * (residual.max(0.0) / norm)) / var;
+            // curvature of |d| across the bone, (I - u u^T) (|d| - L) /
+            // (|d| var), where it pulls (a stretched bone; a compressed
+            // one's would make the system indefinite).
+            let across = residual.max(0.0) / norm;
+            let (alpha, beta) = ((1.0 - across) / var, across / var);
+            let block = rank_one(alpha, &u, beta);
             let r = residual / var;
-            h[j] += block;
-            h[p] += block;
-            couple[j] = -block;
-            g[j] += u * r;
-            g[p] -= u * r;
+            for k in 0..6 {
+                h[j][k] += block[k];
+                h[p][k] += block[k];
+            }
+            for k in 0..3 {
+                g[j][k] += u[k] * r;
+                g[p][k] -= u[k] * r;
+            }
+            coupling[j] = Some((alpha, beta, u));
         }
-        // Leaves to roots: fold each joint into its parent.
+        // Leaves to roots: fold each joint into its parent (the Schur
+        // complement with the coupling -B: H_p - B H^-1 B, g_p + B H^-1 g).
         for &j in tree.order.iter().rev() {
-            let Some(i) = h[j].try_inverse() else {
+            let Some(i) = sym_inverse(&h[j]) else {
+                finish(&x, means);
                 return marginal;
             };
             inv[j] = i;
-            if let Some(p) = tree.parent[j] {
-                let b = couple[j];
-                h[p] -= b * i * b;
-                let folded = b * (i * g[j]);
-                g[p] -= folded;
+            if let (Some(p), Some((alpha, beta, u))) = (tree.parent[j], coupling[j]) {
+                let w = sym_mul(&i, &u);
+                let ig = sym_mul(&i, &g[j]);
+                let (a2, ab, b2) = (alpha * alpha * dot(&u, &w), alpha * beta, beta * beta);
+                let mut k = 0;
+                for r in 0..3 {
+                    for c in r..3 {
+                        h[p][k] -= a2 * u[r] * u[c] + ab * (u[r] * w[c] + w[r] * u[c]) + b2 * i[k];
+                        k += 1;
+                    }
+                }
+                let aug = alpha * dot(&u, &ig);
+                for r in 0..3 {
+                    g[p][r] += aug * u[r] + beta * ig[r];
+                }
             }
         }
-        // Roots to leaves: the step.
-        let mut step = vec![Vector3::zeros(); n];
+        // Roots to leaves: the step, H^-1 (B s_parent - g).
         let mut moved = 0.0f64;
         for &j in &tree.order {
-            let s = match tree.parent[j] {
-                None => -(inv[j] * g[j]),
-                Some(p) => -(inv[j] * g[j]) - inv[j] * couple[j] * step[p],
+            let pull = match (tree.parent[j], coupling[j]) {
+                (Some(p), Some((alpha, beta, u))) => {
+                    let sp = step[p];
+                    let aus = alpha * dot(&u, &sp);
+                    std::array::from_fn(|r| aus * u[r] + beta * sp[r] - g[j][r])
+                }
+                _ => g[j].map(|v| -v),
             };
+            let s = sym_mul(&inv[j], &pull);
             step[j] = s;
-            moved = moved.max(s.norm());
+            moved = moved.max(dot(&s, &s).sqrt());
         }
         let last = moved < CONVERGED || pass == ITERATIONS;
         if last && marginals {
             // Each joint's marginal covariance, at this (the final) point
             // only: a pass that moves on would discard them.
             for &j in &tree.order {
-                let m = match tree.parent[j] {
-                    None => inv[j],
-                    Some(p) => {
-                        let k = inv[j] * couple[j];
-                        inv[j] + k * marginal[p] * k.transpose()
+                let i = matrix_of(&inv[j]);
+                let m = match (tree.parent[j], coupling[j]) {
+                    (Some(p), Some((alpha, beta, u))) => {
+                        let k = i * matrix_of(&rank_one(alpha, &u, beta));
+                        i + k * marginal[p] * k.transpose()
                     }
+                    _ => i,
                 };
                 marginal[j] = (m + m.transpose()) * 0.5;
             }
@@ -226,8 +270,10 @@ pub fn constrain(
         if last {
             break;
         }
-        for j in 0..n {
-            means[j] += step[j];
+        for (x, s) in x.iter_mut().zip(&step) {
+            for k in 0..3 {
+                x[k] += s[k];
+            }
         }
         if !marginals && moved < 10.0 * CONVERGED {
             // The next step would be below the tolerance: this point is
@@ -235,7 +281,74 @@ pub fn constrain(
             break;
         }
     }
+    finish(&x, means);
     marginal
+}
+
+/// A 3-vector.
+type V3 = [f64; 3];
+
+/// A symmetric 3x3 matrix by its upper triangle: `[a00, a01, a02, a11,
+/// a12, a22]`.
+type Sym = [f64; 6];
+
+fn sub(a: &V3, b: &V3) -> V3 {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+fn dot(a: &V3, b: &V3) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// `A v`.
+fn sym_mul(a: &Sym, v: &V3) -> V3 {
+    [
+        a[0] * v[0] + a[1] * v[1] + a[2] * v[2],
+        a[1] * v[0] + a[3] * v[1] + a[4] * v[2],
+        a[2] * v[0] + a[4] * v[1] + a[5] * v[2],
+    ]
+}
+
+/// `alpha u u^T + beta I`.
+fn rank_one(alpha: f64, u: &V3, beta: f64) -> Sym {
+    [
+        alpha * u[0] * u[0] + beta,
+        alpha * u[0] * u[1],
+        alpha * u[0] * u[2],
+        alpha * u[1] * u[1] + beta,
+        alpha * u[1] * u[2],
+        alpha * u[2] * u[2] + beta,
+    ]
+}
+
+/// The inverse by cofactors; `None` for a zero determinant.
+fn sym_inverse(a: &Sym) -> Option<Sym> {
+    let c00 = a[3] * a[5] - a[4] * a[4];
+    let c01 = a[2] * a[4] - a[1] * a[5];
+    let c02 = a[1] * a[4] - a[2] * a[3];
+    let det = a[0] * c00 + a[1] * c01 + a[2] * c02;
+    if det == 0.0 {
+        return None;
+    }
+    let r = 1.0 / det;
+    Some([
+        c00 * r,
+        c01 * r,
+        c02 * r,
+        (a[0] * a[5] - a[2] * a[2]) * r,
+        (a[1] * a[2] - a[0] * a[4]) * r,
+        (a[0] * a[3] - a[1] * a[1]) * r,
+    ])
+}
+
+/// The symmetric part of `m` (its mean with its transpose).
+fn sym_of(m: &Matrix3<f64>) -> Sym {
+    let s = |r: usize, c: usize| 0.5 * (m[(r, c)] + m[(c, r)]);
+    [s(0, 0), s(0, 1), s(0, 2), s(1, 1), s(1, 2), s(2, 2)]
+}
+
+fn matrix_of(a: &Sym) -> Matrix3<f64> {
+    Matrix3::new(a[0], a[1], a[2], a[1], a[3], a[4], a[2], a[4], a[5])
 }
 
 /// The largest standard deviation of a 3x3 covariance (m): the square root

@@ -222,8 +222,8 @@ fn piece<'a>(
         // pass, and a run has few tracks to spread over the cores.
         breaks += states
             .joints
-            .par_iter_mut()
-            .map(|column| smooth::rts_in_place(column, &m.joint, None))
+            .par_chunks_mut(smooth::LANES)
+            .map(|group| smooth::rts_columns(group, &m.joint))
             .sum::<usize>();
     }
     Piece {

@@ -61,19 +61,42 @@ impl<const N: usize> Linear<N> {
     }
 
     /// `F a`.
+    #[inline(always)]
     pub fn times(&self, a: &SMatrix<f64, N, N>) -> SMatrix<f64, N, N> {
         let mut out = *a;
-        for i in 0..N {
-            let d = self.diagonal[i];
+        let columns = &mut out.data.0;
+        let a = &a.data.0;
+        for (i, &d) in self.diagonal.iter().enumerate() {
             if d != 1.0 {
-                for j in 0..N {
-                    out[(i, j)] *= d;
+                for column in columns.iter_mut() {
+                    column[i] *= d;
                 }
             }
         }
         for &(i, k, v) in &self.off {
-            for j in 0..N {
-                out[(i, j)] += v * a[(k, j)];
+            for (column, source) in columns.iter_mut().zip(a) {
+                column[i] += v * source[k];
+            }
+        }
+        out
+    }
+
+    /// `a F^T`, by columns: column `i` is `F[i][i]` times `a`'s column `i`
+    /// plus `F[i][k]` times its column `k` for each of `F`'s entries off
+    /// the diagonal (the transpose of [`Linear::times`] of `a^T`, entry by
+    /// entry).
+    #[inline(always)]
+    fn times_transposed(&self, a: &SMatrix<f64, N, N>) -> [[f64; N]; N] {
+        let a = &a.data.0;
+        let mut out = *a;
+        for (column, &d) in out.iter_mut().zip(&self.diagonal) {
+            if d != 1.0 {
+                column.iter_mut().for_each(|v| *v *= d);
+            }
+        }
+        for &(i, k, v) in &self.off {
+            for (o, s) in out[i].iter_mut().zip(&a[k]) {
+                *o += v * s;
             }
         }
         out
@@ -86,12 +109,25 @@ impl<const N: usize> Linear<N> {
 
     /// [`Linear::predict`] of `g` given `fp = F P` (the smoother needs
     /// that product again for its gain).
+    #[inline(always)]
     fn predict_from(&self, g: &Gaussian<N>, fp: &SMatrix<f64, N, N>) -> Gaussian<N> {
-        // F P F^T = F (F P)^T, as F P F^T is symmetric.
-        let fpf = self.times(&fp.transpose());
+        // F P F^T = (F P) F^T = G, symmetrised with Q added:
+        // ((G^T + Q) + (G^T + Q)^T) / 2 entry by entry, one triangle.
+        let g_cols = self.times_transposed(fp);
+        let q = &self.q.data.0;
+        let mut cov = SMatrix::<f64, N, N>::zeros();
+        let c = &mut cov.data.0;
+        for j in 0..N {
+            for i in j..N {
+                // (G^T + Q)(i, j) = G(j, i) + Q(i, j); G(j, i) = g_cols[i][j].
+                let v = ((g_cols[i][j] + q[j][i]) + (g_cols[j][i] + q[i][j])) * 0.5;
+                c[j][i] = v;
+                c[i][j] = v;
+            }
+        }
         Gaussian {
             mean: self.f * g.mean,
-            cov: symmetric(fpf + self.q),
+            cov,
         }
     }
 }
@@ -111,6 +147,7 @@ struct Factor<const N: usize> {
 impl<const N: usize> Factor<N> {
     /// The factor of a symmetric `a`; `None` when `a` is not positive
     /// definite (also for a NaN pivot).
+    #[inline(always)]
     fn of(a: &SMatrix<f64, N, N>) -> Option<Factor<N>> {
         let mut l = a.data.0;
         let mut inv_diag = [0.0; N];
@@ -136,33 +173,42 @@ impl<const N: usize> Factor<N> {
         Some(Factor { l, inv_diag })
     }
 
-    /// `A^-1 b` in place: forward substitution with `L`, back substitution
-    /// with `L^T`.
-    fn solve(&self, x: &mut [f64; N]) {
+    /// `A^-1 B` for `B` given by columns, by rows (`x[row][column]`)
+    /// into `x`: forward substitution with `L`, back
+    /// substitution with `L^T`, on every column at once (a row is
+    /// contiguous).
+    #[inline(always)]
+    fn solve_rows(&self, b: &SMatrix<f64, N, N>, x: &mut [[f64; N]; N]) {
         let l = &self.l;
+        for (r, row) in x.iter_mut().enumerate() {
+            for (c, v) in row.iter_mut().enumerate() {
+                *v = b.data.0[c][r];
+            }
+        }
         for k in 0..N {
-            x[k] *= self.inv_diag[k];
-            let xk = x[k];
-            for i in k + 1..N {
-                x[i] -= l[k][i] * xk;
+            let d = self.inv_diag[k];
+            x[k].iter_mut().for_each(|v| *v *= d);
+            let (done, rest) = x.split_at_mut(k + 1);
+            let xk = &done[k];
+            for (i, xi) in (k + 1..N).zip(rest.iter_mut()) {
+                let lki = l[k][i];
+                for (v, w) in xi.iter_mut().zip(xk) {
+                    *v -= lki * w;
+                }
             }
         }
         for i in (0..N).rev() {
-            let mut s = x[i];
-            for k in i + 1..N {
-                s -= l[i][k] * x[k];
+            let (head, later) = x.split_at_mut(i + 1);
+            let xi = &mut head[i];
+            for (k, xk) in (i + 1..N).zip(later.iter()) {
+                let lik = l[i][k];
+                for (v, w) in xi.iter_mut().zip(xk) {
+                    *v -= lik * w;
+                }
             }
-            x[i] = s * self.inv_diag[i];
+            let d = self.inv_diag[i];
+            xi.iter_mut().for_each(|v| *v *= d);
         }
-    }
-
-    /// `A^-1 B`, column by column.
-    fn solve_columns(&self, b: &SMatrix<f64, N, N>) -> SMatrix<f64, N, N> {
-        let mut x = *b;
-        for column in x.data.0.iter_mut() {
-            self.solve(column);
-        }
-        x
     }
 }
 
@@ -175,6 +221,7 @@ const BELOW_SLACK: f64 = 1e-6;
 /// Whether `filtered` can be an update of `predicted`: `predicted -
 /// filtered` is positive semi-definite (up to `BELOW_SLACK` of the
 /// prediction's diagonal).
+#[inline(always)]
 pub fn is_update_of<const N: usize>(
     filtered: &SMatrix<f64, N, N>,
     predicted: &SMatrix<f64, N, N>,
@@ -225,7 +272,43 @@ pub fn rts_with_jumps<const N: usize>(
 
 /// [`rts_with_jumps`] in place: `chain` holds the filtered Gaussians and
 /// comes out smoothed; returns the number of breaks.
+///
+/// One step costs two Cholesky factors and four `N x N` products, and on a
+/// BODY_25 pose it runs 25 times a frame: most of the batch pass. So the
+/// step works on the covariances' column arrays (the prediction over `F`'s
+/// non-zero entries and one triangle, the gain's solves on all columns at
+/// once, every product as a sum of columns), and on a CPU with AVX2 runs
+/// four lanes wide ([`crate::numeric::simd`]). Each entry's arithmetic,
+/// and so its rounding, is that of the plain matrix formulas in the order
+/// nalgebra's products take: the results are the same to the bit.
 pub fn rts_in_place<const N: usize>(
+    chain: &mut [Gaussian<N>],
+    model: &Linear<N>,
+    jump: Option<Jump<N>>,
+) -> usize {
+    #[cfg(target_arch = "x86_64")]
+    if crate::numeric::simd::has_avx2() {
+        // SAFETY: the CPU has AVX2, checked just above.
+        return unsafe { rts_avx2(chain, model, jump) };
+    }
+    rts_here(chain, model, jump)
+}
+
+/// [`rts_in_place`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn rts_avx2<const N: usize>(
+    chain: &mut [Gaussian<N>],
+    model: &Linear<N>,
+    jump: Option<Jump<N>>,
+) -> usize {
+    rts_here(chain, model, jump)
+}
+
+/// [`rts_in_place`] for whatever instruction set its caller is compiled
+/// for.
+#[inline(always)]
+fn rts_here<const N: usize>(
     chain: &mut [Gaussian<N>],
     model: &Linear<N>,
     jump: Option<Jump<N>>,
@@ -236,6 +319,9 @@ pub fn rts_in_place<const N: usize>(
     };
     // The filtered covariance of frame k + 1, kept before it is smoothed.
     let mut next_filtered = last.cov;
+    let mut gain_t = [[0.0; N]; N];
+    let mut spread = [[0.0; N]; N];
+    let mut product = [[0.0; N]; N];
     for k in (0..chain.len() - 1).rev() {
         let (head, tail) = chain.split_at_mut(k + 1);
         let (now, next) = (&mut head[k], &tail[0]);
@@ -252,17 +338,433 @@ pub fn rts_in_place<const N: usize>(
             }
         }
         next_filtered = now.cov;
-        // C^T = P_p^-1 (F P_k), as P_p and P_k are symmetric.
         let factor = fits.then(|| Factor::of(&pred.cov)).flatten();
         let Some(factor) = factor else {
             breaks += 1;
             continue;
         };
-        let gain_t = factor.solve_columns(&fp);
-        now.mean += gain_t.tr_mul(&(next.mean - pred.mean));
-        now.cov = symmetric(now.cov + gain_t.tr_mul(&((next.cov - pred.cov) * gain_t)));
+        // C^T = P_p^-1 (F P_k), as P_p and P_k are symmetric; by rows.
+        factor.solve_rows(&fp, &mut gain_t);
+        let mut diff = [0.0; N];
+        for (i, d) in diff.iter_mut().enumerate() {
+            *d = next.mean[i] - pred.mean[i];
+        }
+        let mut step = [0.0; N];
+        rows_tr_mul_vector(&gain_t, &diff, &mut step);
+        for (m, s) in now.mean.iter_mut().zip(step) {
+            *m += s;
+        }
+        // P_k' = P_k + C (P_{k+1}' - P_p) C^T.
+        let d = (next.cov - pred.cov).data.0;
+        columns_mul_rows(&d, &gain_t, &mut product);
+        for (column, p) in spread.iter_mut().zip(&product) {
+            rows_tr_mul_vector(&gain_t, p, column);
+        }
+        let p = &mut now.cov.data.0;
+        for j in 0..N {
+            for i in j..N {
+                // (P + X)(i, j) + (P + X)(j, i), X(i, j) = spread[j][i].
+                let v = ((p[j][i] + spread[j][i]) + (p[i][j] + spread[i][j])) * 0.5;
+                p[j][i] = v;
+                p[i][j] = v;
+            }
+        }
     }
     breaks
+}
+
+/// Chains smoothed side by side by [`rts_columns`]: four `f64` lanes, one
+/// AVX2 register.
+pub const LANES: usize = 4;
+
+/// One number of each of [`LANES`] chains.
+type Lanes = [f64; LANES];
+
+/// An `N x N` matrix of each chain, by columns (`m[column][row][lane]`).
+type LaneMatrix<const N: usize> = [[Lanes; N]; N];
+
+/// [`rts_in_place`] (without a jump mode) of several chains of the same
+/// length under the same model, e.g. every joint of one track; returns the
+/// breaks summed over the chains.
+///
+/// The chains go through the recursion [`LANES`] at a time, each number of
+/// the step held for every chain of the group side by side, so that every
+/// operation of the step is one vector operation over the group (on a
+/// BODY_25 pose: 25 chains, seven groups). Every chain's arithmetic is
+/// that of [`rts_in_place`], operation for operation: the results are the
+/// same to the bit. A chain whose step breaks keeps its filtered state
+/// there, as alone. For `N >= 8` (whose products [`rts_in_place`] adds in
+/// nalgebra's dot-product order) the chains go one by one.
+pub fn rts_columns<const N: usize>(chains: &mut [Vec<Gaussian<N>>], model: &Linear<N>) -> usize {
+    let same_length = chains.windows(2).all(|w| w[0].len() == w[1].len());
+    if N >= 8 || !same_length {
+        return chains
+            .iter_mut()
+            .map(|c| rts_in_place(c, model, None))
+            .sum();
+    }
+    let mut breaks = 0;
+    for group in chains.chunks_mut(LANES) {
+        if group.len() < LANES - 1 {
+            // A group step costs what three chains alone do.
+            breaks += group
+                .iter_mut()
+                .map(|c| rts_in_place(c, model, None))
+                .sum::<usize>();
+            continue;
+        }
+        #[cfg(target_arch = "x86_64")]
+        if crate::numeric::simd::has_avx2() {
+            // SAFETY: the CPU has AVX2, checked just above.
+            breaks += unsafe { rts_lanes_avx2(group, model) };
+            continue;
+        }
+        breaks += rts_lanes(group, model);
+    }
+    breaks
+}
+
+/// [`rts_lanes`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn rts_lanes_avx2<const N: usize>(group: &mut [Vec<Gaussian<N>>], model: &Linear<N>) -> usize {
+    rts_lanes(group, model)
+}
+
+/// The recursion of [`rts_in_place`] over at most [`LANES`] chains of one
+/// length (a missing lane repeats the first chain and is not written).
+///
+/// A group step costs about three times a chain's own step
+/// ([`rts_in_place`]): the lanes save the loop and address arithmetic
+/// that a 6-long column spends around every vector operation.
+#[inline(always)]
+fn rts_lanes<const N: usize>(group: &mut [Vec<Gaussian<N>>], model: &Linear<N>) -> usize {
+    let lanes = group.len().min(LANES);
+    let len = group.first().map_or(0, Vec::len);
+    if len < 2 {
+        return 0;
+    }
+    let chain = |l: usize| if l < lanes { l } else { 0 };
+    let zero = [[[0.0; LANES]; N]; N];
+    // The smoothed state of frame k + 1 (filtered where a chain broke) and
+    // the filtered covariance of frame k + 1.
+    let mut next_mean = [[0.0; LANES]; N];
+    let mut next_cov = zero;
+    for l in 0..LANES {
+        let g = &group[chain(l)][len - 1];
+        for i in 0..N {
+            next_mean[i][l] = g.mean[i];
+        }
+        for c in 0..N {
+            for r in 0..N {
+                next_cov[c][r][l] = g.cov.data.0[c][r];
+            }
+        }
+    }
+    let mut next_filtered = next_cov;
+    let (mut now_mean, mut now_cov) = (next_mean, zero);
+    let mut pred_mean = next_mean;
+    let (mut pred, mut gain_t) = (zero, zero);
+    let (mut low, mut product, mut spread) = (zero, zero, zero);
+    let mut breaks = 0;
+    for k in (0..len - 1).rev() {
+        for l in 0..LANES {
+            let g = &group[chain(l)][k];
+            let mean = model.f * g.mean;
+            for i in 0..N {
+                now_mean[i][l] = g.mean[i];
+                pred_mean[i][l] = mean[i];
+            }
+            for c in 0..N {
+                for r in 0..N {
+                    now_cov[c][r][l] = g.cov.data.0[c][r];
+                }
+            }
+        }
+        // F P, then (F P) F^T symmetrised with Q (Linear::predict_from).
+        let mut fp = now_cov;
+        for (i, &d) in model.diagonal.iter().enumerate() {
+            if d != 1.0 {
+                for column in fp.iter_mut() {
+                    scale(&mut column[i], d);
+                }
+            }
+        }
+        for &(i, k, v) in &model.off {
+            for (column, source) in fp.iter_mut().zip(&now_cov) {
+                add_scaled(&mut column[i], v, &source[k]);
+            }
+        }
+        let mut g_cols = fp;
+        for (column, &d) in g_cols.iter_mut().zip(&model.diagonal) {
+            if d != 1.0 {
+                column.iter_mut().for_each(|x| scale(x, d));
+            }
+        }
+        for &(i, k, v) in &model.off {
+            for r in 0..N {
+                let s = fp[k][r];
+                add_scaled(&mut g_cols[i][r], v, &s);
+            }
+        }
+        let q = &model.q.data.0;
+        for j in 0..N {
+            for i in j..N {
+                let v: Lanes = std::array::from_fn(|l| {
+                    ((g_cols[i][j][l] + q[j][i]) + (g_cols[j][i][l] + q[i][j])) * 0.5
+                });
+                pred[j][i] = v;
+                pred[i][j] = v;
+            }
+        }
+        // is_update_of(next_filtered, pred), and the factor of pred.
+        for c in 0..N {
+            for r in c..N {
+                low[c][r] = std::array::from_fn(|l| pred[c][r][l] - next_filtered[c][r][l]);
+            }
+            for l in 0..LANES {
+                low[c][c][l] += BELOW_SLACK * pred[c][c][l].abs() + f64::MIN_POSITIVE;
+            }
+        }
+        let (fits, _) = lane_factor(&mut low);
+        let mut low_pred = pred;
+        let (factored, inv_diag) = lane_factor(&mut low_pred);
+        next_filtered = now_cov;
+        let ok: [bool; LANES] = std::array::from_fn(|l| fits[l] && factored[l]);
+        // C^T = P_p^-1 (F P) by rows (Factor::solve_rows).
+        for (r, row) in gain_t.iter_mut().enumerate() {
+            for (c, v) in row.iter_mut().enumerate() {
+                *v = fp[c][r];
+            }
+        }
+        for k in 0..N {
+            let d = inv_diag[k];
+            gain_t[k].iter_mut().for_each(|v| mul_lanes(v, &d));
+            let (done, rest) = gain_t.split_at_mut(k + 1);
+            let xk = &done[k];
+            for (i, xi) in (k + 1..N).zip(rest.iter_mut()) {
+                let lki = low_pred[k][i];
+                for (v, w) in xi.iter_mut().zip(xk) {
+                    sub_product(v, &lki, w);
+                }
+            }
+        }
+        for i in (0..N).rev() {
+            let (head, later) = gain_t.split_at_mut(i + 1);
+            let xi = &mut head[i];
+            for (k, xk) in (i + 1..N).zip(later.iter()) {
+                let lik = low_pred[i][k];
+                for (v, w) in xi.iter_mut().zip(xk) {
+                    sub_product(v, &lik, w);
+                }
+            }
+            let d = inv_diag[i];
+            xi.iter_mut().for_each(|v| mul_lanes(v, &d));
+        }
+        // The mean: x + C^T^T (x' - x_p), sums from 0 in order of k.
+        let mut step = [[0.0; LANES]; N];
+        for (k, row) in gain_t.iter().enumerate() {
+            let diff: Lanes = std::array::from_fn(|l| next_mean[k][l] - pred_mean[k][l]);
+            for (o, v) in step.iter_mut().zip(row) {
+                add_product(o, v, &diff);
+            }
+        }
+        // The covariance: P + C (P' - P_p) C^T, symmetrised.
+        let mut d = zero;
+        for c in 0..N {
+            for r in 0..N {
+                d[c][r] = std::array::from_fn(|l| next_cov[c][r][l] - pred[c][r][l]);
+            }
+        }
+        for (j, column) in product.iter_mut().enumerate() {
+            for (x, v) in column.iter_mut().zip(&d[0]) {
+                *x = std::array::from_fn(|l| v[l] * gain_t[0][j][l]);
+            }
+            for k in 1..N {
+                let bk = gain_t[k][j];
+                for (x, v) in column.iter_mut().zip(&d[k]) {
+                    add_product(x, v, &bk);
+                }
+            }
+        }
+        for (column, p) in spread.iter_mut().zip(&product) {
+            *column = [[0.0; LANES]; N];
+            for (ak, xk) in gain_t.iter().zip(p) {
+                for (o, v) in column.iter_mut().zip(ak) {
+                    add_product(o, v, xk);
+                }
+            }
+        }
+        for l in 0..LANES {
+            if !ok[l] {
+                // As alone: this frame keeps its filtered state.
+                for i in 0..N {
+                    next_mean[i][l] = now_mean[i][l];
+                }
+                for c in 0..N {
+                    for r in 0..N {
+                        next_cov[c][r][l] = now_cov[c][r][l];
+                    }
+                }
+                continue;
+            }
+            for i in 0..N {
+                next_mean[i][l] = now_mean[i][l] + step[i][l];
+            }
+            let p = &now_cov;
+            for j in 0..N {
+                for i in j..N {
+                    let v = ((p[j][i][l] + spread[j][i][l]) + (p[i][j][l] + spread[i][j][l])) * 0.5;
+                    next_cov[j][i][l] = v;
+                    next_cov[i][j][l] = v;
+                }
+            }
+        }
+        for l in 0..lanes {
+            if !ok[l] {
+                breaks += 1;
+                continue;
+            }
+            let g = &mut group[l][k];
+            for i in 0..N {
+                g.mean[i] = next_mean[i][l];
+            }
+            for c in 0..N {
+                for r in 0..N {
+                    g.cov.data.0[c][r] = next_cov[c][r][l];
+                }
+            }
+        }
+    }
+    breaks
+}
+
+/// [`Factor::of`] of every lane in place (the lower triangle of `l`
+/// becomes the factor): per lane whether it is positive definite, and the
+/// reciprocals of the diagonal. A lane that is not goes on with
+/// meaningless numbers, as the lanes share every operation.
+#[inline(always)]
+fn lane_factor<const N: usize>(l: &mut LaneMatrix<N>) -> ([bool; LANES], [Lanes; N]) {
+    let mut ok = [true; LANES];
+    let mut inv_diag = [[0.0; LANES]; N];
+    for j in 0..N {
+        let (done, rest) = l.split_at_mut(j);
+        let column = &mut rest[0];
+        for earlier in done.iter() {
+            let ljk = earlier[j];
+            for (v, e) in column[j..].iter_mut().zip(&earlier[j..]) {
+                sub_product(v, e, &ljk);
+            }
+        }
+        let d = column[j];
+        for lane in 0..LANES {
+            ok[lane] &= !(d[lane].is_nan() || d[lane] <= 0.0);
+        }
+        let r: Lanes = std::array::from_fn(|lane| 1.0 / d[lane].sqrt());
+        inv_diag[j] = r;
+        for v in &mut column[j..] {
+            mul_lanes(v, &r);
+        }
+    }
+    (ok, inv_diag)
+}
+
+#[inline(always)]
+fn scale(a: &mut Lanes, d: f64) {
+    a.iter_mut().for_each(|v| *v *= d);
+}
+
+/// `a += v b`.
+#[inline(always)]
+fn add_scaled(a: &mut Lanes, v: f64, b: &Lanes) {
+    for (x, y) in a.iter_mut().zip(b) {
+        *x += v * y;
+    }
+}
+
+#[inline(always)]
+fn mul_lanes(a: &mut Lanes, b: &Lanes) {
+    for (x, y) in a.iter_mut().zip(b) {
+        *x *= y;
+    }
+}
+
+/// `a += b c`.
+#[inline(always)]
+fn add_product(a: &mut Lanes, b: &Lanes, c: &Lanes) {
+    for l in 0..LANES {
+        a[l] += b[l] * c[l];
+    }
+}
+
+/// `a -= b c`.
+#[inline(always)]
+fn sub_product(a: &mut Lanes, b: &Lanes, c: &Lanes) {
+    for l in 0..LANES {
+        a[l] -= b[l] * c[l];
+    }
+}
+
+/// `A B` for `A` by columns (`a[column][row]`) and `B` by rows
+/// (`b[row][column]`), into `out` by columns: column `j` is the sum over
+/// `k` of column `k` of `A` times `B[k][j]`, the first term a plain product
+/// (as nalgebra's product adds them).
+#[inline(always)]
+fn columns_mul_rows<const N: usize>(a: &[[f64; N]; N], b: &[[f64; N]; N], out: &mut [[f64; N]; N]) {
+    for (j, column) in out.iter_mut().enumerate() {
+        let b0 = b[0][j];
+        for (c, v) in column.iter_mut().zip(&a[0]) {
+            *c = v * b0;
+        }
+        for k in 1..N {
+            let bk = b[k][j];
+            for (c, v) in column.iter_mut().zip(&a[k]) {
+                *c += v * bk;
+            }
+        }
+    }
+}
+
+/// `A^T x` for `A` by rows, into `out`: `0 + sum_k A[k][i] x[k]` in order
+/// of `k`, all `i` at once; from 8 rows on, in the order of nalgebra's dot
+/// product (eight running sums over the first multiple of 8 terms, then the
+/// rest).
+#[inline(always)]
+fn rows_tr_mul_vector<const N: usize>(a: &[[f64; N]; N], x: &[f64; N], out: &mut [f64; N]) {
+    if N >= 8 {
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = nalgebra_dot::<N>(|k| a[k][i] * x[k]);
+        }
+        return;
+    }
+    *out = [0.0; N];
+    for (ak, &xk) in a.iter().zip(x) {
+        for (o, v) in out.iter_mut().zip(ak) {
+            *o += v * xk;
+        }
+    }
+}
+
+/// The sum of `term(0..N)` as nalgebra's `dot` adds the products of two
+/// `N`-vectors.
+#[inline(always)]
+fn nalgebra_dot<const N: usize>(term: impl Fn(usize) -> f64) -> f64 {
+    let mut acc = [0.0; 8];
+    let mut i = 0;
+    while N - i >= 8 {
+        for (m, a) in acc.iter_mut().enumerate() {
+            *a += term(i + m);
+        }
+        i += 8;
+    }
+    let mut sum = 0.0;
+    for m in 0..4 {
+        sum += acc[m] + acc[m + 4];
+    }
+    for k in i..N {
+        sum += term(k);
+    }
+    sum
 }
 
 /// `(a + a^T) / 2`: products of symmetric matrices drift by rounding.

@@ -11,17 +11,24 @@ pub mod linalg;
 pub mod rng;
 pub mod simd;
 
-/// Median of the values (NaN for none); sorts `v`.
+/// Median of the values (NaN for none); reorders `v` (a selection, not a
+/// sort: the lower middle's order statistic, and for an even count the
+/// largest value below it).
 pub fn median(v: &mut [f64]) -> f64 {
     if v.is_empty() {
         return f64::NAN;
     }
-    v.sort_by(f64::total_cmp);
     let n = v.len();
+    let (below, &mut middle, _) = v.select_nth_unstable_by(n / 2, f64::total_cmp);
     if n % 2 == 1 {
-        v[n / 2]
+        middle
     } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
+        let lower = below
+            .iter()
+            .copied()
+            .max_by(f64::total_cmp)
+            .unwrap_or(middle);
+        0.5 * (lower + middle)
     }
 }
 
