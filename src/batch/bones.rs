@@ -121,6 +121,19 @@ const CONVERGED: f64 = 1e-3;
 /// (1/m^2): it follows its bones alone.
 const VAGUE_PRECISION: f64 = 1e-6;
 
+/// One pose for [`constrain_poses`]: the smoothed joint positions (moved
+/// in place to the constrained ones), their covariances, and whether the
+/// marginal covariances are asked for.
+#[derive(Debug, Clone)]
+pub struct Pose {
+    /// Joint positions.
+    pub means: Vec<Vector3<f64>>,
+    /// Joint covariances; with `marginals`, replaced by the posterior ones.
+    pub covs: Vec<Matrix3<f64>>,
+    /// Whether to compute the posterior covariances.
+    pub marginals: bool,
+}
+
 /// Constrains one pose: `means` (the smoothed joint positions, moved in
 /// place to the constrained ones) with covariances `covs`, and `bones` as
 /// [`bones`] gives them. Returns each joint's posterior covariance at the
@@ -134,155 +147,353 @@ pub fn constrain(
     covs: &[Matrix3<f64>],
     marginals: bool,
 ) -> Vec<Matrix3<f64>> {
-    let n = means.len();
-    let mut marginal = covs.to_vec();
+    let mut pose = [Pose {
+        means: means.to_vec(),
+        covs: covs.to_vec(),
+        marginals,
+    }];
+    constrain_poses(tree, bones, &mut pose);
+    let [pose] = pose;
+    means.copy_from_slice(&pose.means);
+    pose.covs
+}
+
+/// Poses solved side by side by [`constrain_poses`]: four `f64` lanes.
+pub const LANES: usize = 4;
+
+/// One number of each pose of a group.
+type Lanes = [f64; LANES];
+
+/// [`constrain`] of several poses of one person (one tree, one set of
+/// bones), in place.
+///
+/// The poses go through the Newton iterations [`LANES`] at a time, each
+/// number of the solve held for every pose of the group side by side, so
+/// that each operation is one vector operation over the group; on a CPU
+/// with AVX2 four lanes wide ([`crate::numeric::simd`]). A pose whose
+/// iterations end (converged, or its system singular) keeps its point
+/// while the others go on: every pose's arithmetic is that of its own
+/// solve.
+pub fn constrain_poses(tree: &Tree, bones: &[Bone], poses: &mut [Pose]) {
     if bones.iter().all(Option::is_none) {
-        return marginal;
+        return;
     }
-    let prior: Vec<V3> = means.iter().map(|m| [m.x, m.y, m.z]).collect();
-    let mut x = prior.clone();
-    let precision: Vec<Sym> = covs
-        .iter()
-        .map(|c| {
-            c.try_inverse()
-                .filter(|p| p.iter().all(|v| v.is_finite()))
-                .map_or(
-                    [
-                        VAGUE_PRECISION,
-                        0.0,
-                        0.0,
-                        VAGUE_PRECISION,
-                        0.0,
-                        VAGUE_PRECISION,
-                    ],
-                    |p| sym_of(&p),
-                )
+    for group in poses.chunks_mut(LANES) {
+        #[cfg(target_arch = "x86_64")]
+        if crate::numeric::simd::has_avx2() {
+            // SAFETY: the CPU has AVX2, checked just above.
+            unsafe { solve_avx2(tree, bones, group) };
+            continue;
+        }
+        solve(tree, bones, group);
+    }
+}
+
+/// [`solve`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn solve_avx2(tree: &Tree, bones: &[Bone], group: &mut [Pose]) {
+    solve(tree, bones, group)
+}
+
+/// The Newton iterations of at most [`LANES`] poses (a missing lane
+/// repeats the first pose and is not written).
+#[inline(always)]
+fn solve(tree: &Tree, bones: &[Bone], group: &mut [Pose]) {
+    let lanes = group.len().min(LANES);
+    let n = group[0].means.len();
+    let pose = |l: usize| &group[if l < lanes { l } else { 0 }];
+    let lanes_of = |f: &dyn Fn(&Pose) -> f64| -> Lanes { std::array::from_fn(|l| f(pose(l))) };
+    let prior: Vec<[Lanes; 3]> = (0..n)
+        .map(|j| std::array::from_fn(|a| lanes_of(&|q| q.means[j][a])))
+        .collect();
+    let precision: Vec<[Lanes; 6]> = (0..n)
+        .map(|j| {
+            let each: [Sym; LANES] = std::array::from_fn(|l| {
+                pose(l).covs[j]
+                    .try_inverse()
+                    .filter(|p| p.iter().all(|v| v.is_finite()))
+                    .map_or(
+                        [
+                            VAGUE_PRECISION,
+                            0.0,
+                            0.0,
+                            VAGUE_PRECISION,
+                            0.0,
+                            VAGUE_PRECISION,
+                        ],
+                        |p| sym_of(&p),
+                    )
+            });
+            std::array::from_fn(|k| std::array::from_fn(|l| each[l][k]))
         })
         .collect();
+    let marginals: [bool; LANES] = std::array::from_fn(|l| pose(l).marginals);
+    let mut x = prior.clone();
     // The Newton system, solved on the tree. Every block is a symmetric
     // 3x3 (six numbers); a bone's Hessian block is `alpha u u^T + beta I`
     // (the coupling with its parent is minus that), kept as (alpha, beta,
     // u) so that folding a joint into its parent and the step back take a
-    // few vector products instead of 3x3 matrix products.
-    let mut h = vec![[0.0; 6]; n];
-    let mut g = vec![[0.0; 3]; n];
-    let mut coupling: Vec<Option<(f64, f64, V3)>> = vec![None; n];
-    let mut inv = vec![[0.0; 6]; n];
-    let mut step = vec![[0.0; 3]; n];
-    let finish = |x: &[V3], means: &mut [Vector3<f64>]| {
-        for (m, x) in means.iter_mut().zip(x) {
-            *m = Vector3::new(x[0], x[1], x[2]);
-        }
-    };
+    // few vector products instead of 3x3 matrix products. A bone too short
+    // to have a direction in a pose adds nothing there (`has` false).
+    let zero3 = [[0.0; LANES]; 3];
+    let mut h = vec![[[0.0; LANES]; 6]; n];
+    let mut g = vec![zero3; n];
+    let mut coupling: Vec<Coupling> = vec![Coupling::default(); n];
+    let mut inv = vec![[[0.0; LANES]; 6]; n];
+    let mut step = vec![zero3; n];
+    // Per lane: still iterating, and the marginals computed at its end.
+    let mut active = [true; LANES];
+    let mut marginal: Vec<Option<Vec<Matrix3<f64>>>> = vec![None; LANES];
     // The last pass only computes the marginals at the final point: its
     // step is below the tolerance, or the iterations are spent.
     for pass in 0..=ITERATIONS {
+        if !active.iter().any(|&a| a) {
+            break;
+        }
         for j in 0..n {
             h[j] = precision[j];
-            g[j] = sym_mul(&precision[j], &sub(&x[j], &prior[j]));
-            coupling[j] = None;
+            let d = sub3(&x[j], &prior[j]);
+            g[j] = sym_mul(&precision[j], &d);
+            coupling[j] = Coupling::default();
         }
         for j in 0..n {
             let (Some(p), Some((length, var))) = (tree.parent[j], bones[j]) else {
                 continue;
             };
-            let d = sub(&x[j], &x[p]);
-            let norm = dot(&d, &d).sqrt();
-            if norm < 1e-9 {
-                continue;
-            }
-            let u = d.map(|v| v / norm);
-            let residual = norm - length;
+            let d = sub3(&x[j], &x[p]);
+            let norm = dot3(&d, &d).map(f64::sqrt);
+            // Branch-free over the lanes: a lane whose bone has no
+            // direction gets zeros, which add nothing.
+            let has: [bool; LANES] = std::array::from_fn(|l| !(norm[l] < 1e-9));
+            let keep =
+                |v: Lanes| -> Lanes { std::array::from_fn(|l| if has[l] { v[l] } else { 0.0 }) };
+            let u: [Lanes; 3] =
+                std::array::from_fn(|a| keep(std::array::from_fn(|l| d[a][l] / norm[l])));
+            let residual: Lanes = std::array::from_fn(|l| norm[l] - length);
             // The Hessian of (|d| - L)^2 / 2 var: u u^T / var, plus the
             // curvature of |d| across the bone, (I - u u^T) (|d| - L) /
             // (|d| var), where it pulls (a stretched bone; a compressed
             // one's would make the system indefinite).
-            let across = residual.max(0.0) / norm;
-            let (alpha, beta) = ((1.0 - across) / var, across / var);
-            let block = rank_one(alpha, &u, beta);
-            let r = residual / var;
+            let across: Lanes = std::array::from_fn(|l| residual[l].max(0.0) / norm[l]);
+            let alpha = keep(std::array::from_fn(|l| (1.0 - across[l]) / var));
+            let beta = keep(std::array::from_fn(|l| across[l] / var));
+            let r = keep(std::array::from_fn(|l| residual[l] / var));
+            let block = rank_one_lanes(&alpha, &u, &beta);
             for k in 0..6 {
-                h[j][k] += block[k];
-                h[p][k] += block[k];
+                for l in 0..LANES {
+                    h[j][k][l] += block[k][l];
+                    h[p][k][l] += block[k][l];
+                }
             }
-            for k in 0..3 {
-                g[j][k] += u[k] * r;
-                g[p][k] -= u[k] * r;
+            for a in 0..3 {
+                for l in 0..LANES {
+                    g[j][a][l] += u[a][l] * r[l];
+                    g[p][a][l] -= u[a][l] * r[l];
+                }
             }
-            coupling[j] = Some((alpha, beta, u));
+            coupling[j] = Coupling {
+                alpha,
+                beta,
+                u,
+                has,
+            };
         }
         // Leaves to roots: fold each joint into its parent (the Schur
-        // complement with the coupling -B: H_p - B H^-1 B, g_p + B H^-1 g).
+        // complement with the coupling -B: H_p - B H^-1 B, g_p + B H^-1 g;
+        // zero where a lane has no bone, its inverse being finite).
         for &j in tree.order.iter().rev() {
-            let Some(i) = sym_inverse(&h[j]) else {
-                finish(&x, means);
-                return marginal;
-            };
-            inv[j] = i;
-            if let (Some(p), Some((alpha, beta, u))) = (tree.parent[j], coupling[j]) {
-                let w = sym_mul(&i, &u);
-                let ig = sym_mul(&i, &g[j]);
-                let (a2, ab, b2) = (alpha * alpha * dot(&u, &w), alpha * beta, beta * beta);
-                let mut k = 0;
-                for r in 0..3 {
-                    for c in r..3 {
-                        h[p][k] -= a2 * u[r] * u[c] + ab * (u[r] * w[c] + w[r] * u[c]) + b2 * i[k];
-                        k += 1;
-                    }
+            let (i, ok) = sym_inverse(&h[j]);
+            for l in 0..LANES {
+                if !ok[l] && active[l] {
+                    // As alone: the pose keeps its point and its covariances.
+                    active[l] = false;
                 }
-                let aug = alpha * dot(&u, &ig);
-                for r in 0..3 {
-                    g[p][r] += aug * u[r] + beta * ig[r];
+            }
+            inv[j] = i;
+            let Some(p) = tree.parent[j] else { continue };
+            let c = &coupling[j];
+            let (u, alpha, beta) = (&c.u, &c.alpha, &c.beta);
+            let w = sym_mul(&i, u);
+            let ig = sym_mul(&i, &g[j]);
+            let uw = dot3(u, &w);
+            let uig = dot3(u, &ig);
+            let a2: Lanes = std::array::from_fn(|l| alpha[l] * alpha[l] * uw[l]);
+            let ab: Lanes = std::array::from_fn(|l| alpha[l] * beta[l]);
+            let b2: Lanes = std::array::from_fn(|l| beta[l] * beta[l]);
+            let mut k = 0;
+            for r in 0..3 {
+                for col in r..3 {
+                    for l in 0..LANES {
+                        h[p][k][l] -= a2[l] * u[r][l] * u[col][l]
+                            + ab[l] * (u[r][l] * w[col][l] + w[r][l] * u[col][l])
+                            + b2[l] * i[k][l];
+                    }
+                    k += 1;
+                }
+            }
+            let aug: Lanes = std::array::from_fn(|l| alpha[l] * uig[l]);
+            for r in 0..3 {
+                for l in 0..LANES {
+                    g[p][r][l] += aug[l] * u[r][l] + beta[l] * ig[r][l];
                 }
             }
         }
         // Roots to leaves: the step, H^-1 (B s_parent - g).
-        let mut moved = 0.0f64;
+        let mut moved = [0.0f64; LANES];
         for &j in &tree.order {
-            let pull = match (tree.parent[j], coupling[j]) {
-                (Some(p), Some((alpha, beta, u))) => {
-                    let sp = step[p];
-                    let aus = alpha * dot(&u, &sp);
-                    std::array::from_fn(|r| aus * u[r] + beta * sp[r] - g[j][r])
-                }
-                _ => g[j].map(|v| -v),
-            };
-            let s = sym_mul(&inv[j], &pull);
-            step[j] = s;
-            moved = moved.max(dot(&s, &s).sqrt());
-        }
-        let last = moved < CONVERGED || pass == ITERATIONS;
-        if last && marginals {
-            // Each joint's marginal covariance, at this (the final) point
-            // only: a pass that moves on would discard them.
-            for &j in &tree.order {
-                let i = matrix_of(&inv[j]);
-                let m = match (tree.parent[j], coupling[j]) {
-                    (Some(p), Some((alpha, beta, u))) => {
-                        let k = i * matrix_of(&rank_one(alpha, &u, beta));
-                        i + k * marginal[p] * k.transpose()
+            let mut pull = g[j].map(|v| v.map(|x| -x));
+            if let Some(p) = tree.parent[j] {
+                let c = &coupling[j];
+                let sp = step[p];
+                let us = dot3(&c.u, &sp);
+                for r in 0..3 {
+                    for l in 0..LANES {
+                        let v = c.alpha[l] * us[l] * c.u[r][l] + c.beta[l] * sp[r][l] - g[j][r][l];
+                        pull[r][l] = if c.has[l] { v } else { pull[r][l] };
                     }
-                    _ => i,
-                };
-                marginal[j] = (m + m.transpose()) * 0.5;
+                }
             }
-        }
-        if last {
-            break;
-        }
-        for (x, s) in x.iter_mut().zip(&step) {
-            for k in 0..3 {
-                x[k] += s[k];
+            let s = sym_mul(&inv[j], &pull);
+            let size = dot3(&s, &s);
+            for l in 0..LANES {
+                moved[l] = moved[l].max(size[l].sqrt());
             }
+            step[j] = s;
         }
-        if !marginals && moved < 10.0 * CONVERGED {
-            // The next step would be below the tolerance: this point is
-            // the answer, and its marginals are not asked for.
-            break;
+        for l in 0..LANES {
+            if !active[l] {
+                continue;
+            }
+            let last = moved[l] < CONVERGED || pass == ITERATIONS;
+            if last {
+                if marginals[l] {
+                    marginal[l] = Some(marginals_of(tree, &inv, &coupling, &pose(l).covs, l));
+                }
+                active[l] = false;
+                continue;
+            }
+            for (x, s) in x.iter_mut().zip(&step) {
+                for a in 0..3 {
+                    x[a][l] += s[a][l];
+                }
+            }
+            if !marginals[l] && moved[l] < 10.0 * CONVERGED {
+                // The next step would be below the tolerance: this point
+                // is the answer, and its marginals are not asked for.
+                active[l] = false;
+            }
         }
     }
-    finish(&x, means);
+    for (l, q) in group.iter_mut().enumerate().take(lanes) {
+        for (m, x) in q.means.iter_mut().zip(&x) {
+            *m = Vector3::new(x[0][l], x[1][l], x[2][l]);
+        }
+        if let Some(m) = marginal[l].take() {
+            q.covs = m;
+        }
+    }
+}
+
+/// A bone's Hessian block `alpha u u^T + beta I` in each lane, where `has`.
+#[derive(Debug, Clone, Copy, Default)]
+struct Coupling {
+    alpha: Lanes,
+    beta: Lanes,
+    u: [Lanes; 3],
+    has: [bool; LANES],
+}
+
+/// Each joint's marginal covariance of lane `l` at the final point of its
+/// solve, from its inverses and couplings (`covs`: where the solve has
+/// none, the prior's).
+fn marginals_of(
+    tree: &Tree,
+    inv: &[[Lanes; 6]],
+    coupling: &[Coupling],
+    covs: &[Matrix3<f64>],
+    l: usize,
+) -> Vec<Matrix3<f64>> {
+    let mut marginal = covs.to_vec();
+    for &j in &tree.order {
+        let i = matrix_of(&inv[j].map(|v| v[l]));
+        let c = &coupling[j];
+        let m = match tree.parent[j] {
+            Some(p) if c.has[l] => {
+                let u = c.u.map(|v| v[l]);
+                let k = i * matrix_of(&rank_one(c.alpha[l], &u, c.beta[l]));
+                i + k * marginal[p] * k.transpose()
+            }
+            _ => i,
+        };
+        marginal[j] = (m + m.transpose()) * 0.5;
+    }
     marginal
+}
+
+/// `alpha u u^T + beta I` in every lane.
+#[inline(always)]
+fn rank_one_lanes(alpha: &Lanes, u: &[Lanes; 3], beta: &Lanes) -> [Lanes; 6] {
+    let e = |r: usize, c: usize, diagonal: bool| -> Lanes {
+        std::array::from_fn(|l| {
+            let v = alpha[l] * u[r][l] * u[c][l];
+            if diagonal {
+                v + beta[l]
+            } else {
+                v
+            }
+        })
+    };
+    [
+        e(0, 0, true),
+        e(0, 1, false),
+        e(0, 2, false),
+        e(1, 1, true),
+        e(1, 2, false),
+        e(2, 2, true),
+    ]
+}
+
+#[inline(always)]
+fn sub3(a: &[Lanes; 3], b: &[Lanes; 3]) -> [Lanes; 3] {
+    std::array::from_fn(|k| std::array::from_fn(|l| a[k][l] - b[k][l]))
+}
+
+#[inline(always)]
+fn dot3(a: &[Lanes; 3], b: &[Lanes; 3]) -> Lanes {
+    std::array::from_fn(|l| a[0][l] * b[0][l] + a[1][l] * b[1][l] + a[2][l] * b[2][l])
+}
+
+/// `A v` in every lane.
+#[inline(always)]
+fn sym_mul(a: &[Lanes; 6], v: &[Lanes; 3]) -> [Lanes; 3] {
+    let row = |x: usize, y: usize, z: usize| -> Lanes {
+        std::array::from_fn(|l| a[x][l] * v[0][l] + a[y][l] * v[1][l] + a[z][l] * v[2][l])
+    };
+    [row(0, 1, 2), row(1, 3, 4), row(2, 4, 5)]
+}
+
+/// The inverse by cofactors in every lane, and per lane whether the
+/// determinant is not zero.
+#[inline(always)]
+fn sym_inverse(a: &[Lanes; 6]) -> ([Lanes; 6], [bool; LANES]) {
+    let minor = |p: usize, q: usize, r: usize, t: usize| -> Lanes {
+        std::array::from_fn(|l| a[p][l] * a[q][l] - a[r][l] * a[t][l])
+    };
+    let (c00, c01, c02) = (minor(3, 5, 4, 4), minor(2, 4, 1, 5), minor(1, 4, 2, 3));
+    let det: Lanes =
+        std::array::from_fn(|l| a[0][l] * c00[l] + a[1][l] * c01[l] + a[2][l] * c02[l]);
+    let r: Lanes = det.map(|d| 1.0 / d);
+    let times = |c: Lanes| -> Lanes { std::array::from_fn(|l| c[l] * r[l]) };
+    let out = [
+        times(c00),
+        times(c01),
+        times(c02),
+        times(minor(0, 5, 2, 2)),
+        times(minor(1, 2, 0, 4)),
+        times(minor(0, 3, 1, 1)),
+    ];
+    (out, det.map(|d| d != 0.0))
 }
 
 /// A 3-vector.
@@ -291,23 +502,6 @@ type V3 = [f64; 3];
 /// A symmetric 3x3 matrix by its upper triangle: `[a00, a01, a02, a11,
 /// a12, a22]`.
 type Sym = [f64; 6];
-
-fn sub(a: &V3, b: &V3) -> V3 {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-fn dot(a: &V3, b: &V3) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-/// `A v`.
-fn sym_mul(a: &Sym, v: &V3) -> V3 {
-    [
-        a[0] * v[0] + a[1] * v[1] + a[2] * v[2],
-        a[1] * v[0] + a[3] * v[1] + a[4] * v[2],
-        a[2] * v[0] + a[4] * v[1] + a[5] * v[2],
-    ]
-}
 
 /// `alpha u u^T + beta I`.
 fn rank_one(alpha: f64, u: &V3, beta: f64) -> Sym {
@@ -319,26 +513,6 @@ fn rank_one(alpha: f64, u: &V3, beta: f64) -> Sym {
         alpha * u[1] * u[2],
         alpha * u[2] * u[2] + beta,
     ]
-}
-
-/// The inverse by cofactors; `None` for a zero determinant.
-fn sym_inverse(a: &Sym) -> Option<Sym> {
-    let c00 = a[3] * a[5] - a[4] * a[4];
-    let c01 = a[2] * a[4] - a[1] * a[5];
-    let c02 = a[1] * a[4] - a[2] * a[3];
-    let det = a[0] * c00 + a[1] * c01 + a[2] * c02;
-    if det == 0.0 {
-        return None;
-    }
-    let r = 1.0 / det;
-    Some([
-        c00 * r,
-        c01 * r,
-        c02 * r,
-        (a[0] * a[5] - a[2] * a[2]) * r,
-        (a[1] * a[2] - a[0] * a[4]) * r,
-        (a[0] * a[3] - a[1] * a[1]) * r,
-    ])
 }
 
 /// The symmetric part of `m` (its mean with its transpose).

@@ -414,11 +414,11 @@ fn emit(chain: &[usize], pieces: &[Piece], p: &BatchParams, m: &Models) -> Emitt
         .then(|| shape::median_shape(rows.iter().filter(|r| r.emitted).map(|r| r.kin())))
         .flatten();
     let gaps = rows.iter().filter(|r| !r.emitted).count();
+    let joints = joints_of(&rows, bones.as_ref().map(|(t, b)| (*t, b.as_slice())), p);
     let done: Vec<((u64, TrackEstimate), usize)> = rows
         .iter()
-        .map(|r| {
-            let (keypoints, filled) =
-                joints_of(r, bones.as_ref().map(|(t, b)| (*t, b.as_slice())), p);
+        .zip(joints)
+        .map(|(r, (keypoints, filled))| {
             let mut e = match &size {
                 Some(m) => estimate(id, &shape::keep_size(r.kin(), m, p.size_std), keypoints),
                 None => estimate(id, r.kin(), keypoints),
@@ -523,39 +523,65 @@ fn position_cov(g: &Gaussian<KP_DIM>) -> Matrix3<f64> {
     g.cov.fixed_view::<3, 3>(0, 0).into_owned()
 }
 
-/// The joints of one row as written, and how many of them the online
+/// The joints of each row as written, and how many of them the online
 /// output had withheld.
-fn joints_of(r: &Row, bones: Option<(&Tree, &[Bone])>, p: &BatchParams) -> (Joints, usize) {
-    let mut means: Vec<Vector3<f64>> = (0..r.joint_count()).map(|j| position(r.joint(j))).collect();
-    let mut covs: Vec<Matrix3<f64>> = (0..r.joint_count())
-        .map(|j| position_cov(r.joint(j)))
-        .collect();
-    if let Some((tree, b)) = bones.filter(|(t, _)| t.parent.len() == means.len()) {
-        // The marginals decide only whether a withheld joint is written.
-        let withheld = p.fill_joints
-            && (0..means.len()).any(|j| r.support.get(j).copied().flatten().is_none());
-        covs = bones::constrain(tree, b, &mut means, &covs, withheld);
-    }
-    let mut filled = 0;
-    let joints = means
+fn joints_of(
+    rows: &[Row],
+    bones: Option<(&Tree, &[Bone])>,
+    p: &BatchParams,
+) -> Vec<(Joints, usize)> {
+    let mut poses: Vec<bones::Pose> = rows
         .iter()
-        .zip(&covs)
-        .enumerate()
-        .map(|(j, (x, cov))| {
-            let support = r.support.get(j).copied().flatten();
-            let at = [x.x, x.y, x.z];
-            match support {
-                // A filled frame is not observed.
-                Some(triangulated) => Some((at, triangulated && r.emitted)),
-                None if p.fill_joints && bones::largest_std(cov) <= p.fill_std => {
-                    filled += 1;
-                    Some((at, false))
-                }
-                None => None,
-            }
+        .map(|r| bones::Pose {
+            means: (0..r.joint_count()).map(|j| position(r.joint(j))).collect(),
+            covs: (0..r.joint_count())
+                .map(|j| position_cov(r.joint(j)))
+                .collect(),
+            // The marginals decide only whether a withheld joint is written.
+            marginals: p.fill_joints
+                && (0..r.joint_count()).any(|j| r.support.get(j).copied().flatten().is_none()),
         })
         .collect();
-    (joints, filled)
+    if let Some((tree, b)) = bones {
+        // Rows of one length (a person's pose) side by side.
+        let mut k = 0;
+        while k < poses.len() {
+            let n = poses[k].means.len();
+            let e = (k..poses.len())
+                .find(|&e| poses[e].means.len() != n)
+                .unwrap_or(poses.len());
+            if tree.parent.len() == n {
+                bones::constrain_poses(tree, b, &mut poses[k..e]);
+            }
+            k = e;
+        }
+    }
+    rows.iter()
+        .zip(poses)
+        .map(|(r, pose)| {
+            let mut filled = 0;
+            let joints = pose
+                .means
+                .iter()
+                .zip(&pose.covs)
+                .enumerate()
+                .map(|(j, (x, cov))| {
+                    let support = r.support.get(j).copied().flatten();
+                    let at = [x.x, x.y, x.z];
+                    match support {
+                        // A filled frame is not observed.
+                        Some(triangulated) => Some((at, triangulated && r.emitted)),
+                        None if p.fill_joints && bones::largest_std(cov) <= p.fill_std => {
+                            filled += 1;
+                            Some((at, false))
+                        }
+                        None => None,
+                    }
+                })
+                .collect();
+            (joints, filled)
+        })
+        .collect()
 }
 
 /// A row's estimate, as the online output builds it.
