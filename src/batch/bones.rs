@@ -265,7 +265,7 @@ fn solve(tree: &Tree, bones: &[Bone], group: &mut [Pose]) {
             let norm = dot3(&d, &d).map(f64::sqrt);
             // Branch-free over the lanes: a lane whose bone has no
             // direction gets zeros, which add nothing.
-            let has: [bool; LANES] = std::array::from_fn(|l| !(norm[l] < 1e-9));
+            let has: [bool; LANES] = std::array::from_fn(|l| norm[l] >= 1e-9 || norm[l].is_nan());
             let keep =
                 |v: Lanes| -> Lanes { std::array::from_fn(|l| if has[l] { v[l] } else { 0.0 }) };
             let u: [Lanes; 3] =
@@ -680,5 +680,62 @@ mod tests {
         }
         // The bones hold their lengths to within their spreads.
         assert!(((m[1] - m[0]).norm() - 0.3).abs() < 0.03);
+    }
+
+    /// Poses solved side by side equal each solved alone, to the bit:
+    /// five poses (a group of four and one), one with a bone too short to
+    /// have a direction, marginals asked for some.
+    #[test]
+    fn poses_side_by_side_equal_each_alone_to_the_bit() {
+        let t = Tree::new(4, &[(0, 1), (1, 2), (1, 3)]);
+        let bones = vec![
+            None,
+            Some((0.3, 0.001)),
+            Some((0.25, 0.002)),
+            Some((0.2, 0.004)),
+        ];
+        let pose = |k: usize| {
+            let s = k as f64 * 0.01;
+            let mut means = vec![
+                Vector3::new(0.0, 0.0, 1.5),
+                Vector3::new(0.05 + s, 0.34, 1.45),
+                Vector3::new(0.1, 0.55 - s, 1.2),
+                Vector3::new(-0.1, 0.3, 1.3 + s),
+            ];
+            if k == 3 {
+                means[3] = means[1];
+            }
+            let covs = vec![
+                Matrix3::new(0.01, 0.002, 0.0, 0.002, 0.02, 0.0, 0.0, 0.0, 0.01),
+                Matrix3::identity() * (0.004 + 0.001 * s),
+                Matrix3::new(0.05, 0.0, 0.01, 0.0, 0.03, 0.0, 0.01, 0.0, 0.02),
+                Matrix3::identity() * 0.5,
+            ];
+            Pose {
+                means,
+                covs,
+                marginals: k.is_multiple_of(2),
+            }
+        };
+        let mut poses: Vec<Pose> = (0..5).map(pose).collect();
+        let alone: Vec<Pose> = (0..5)
+            .map(|k| {
+                let mut p = pose(k);
+                let mut one = [p.clone()];
+                solve(&t, &bones, &mut one);
+                p.means = one[0].means.clone();
+                p.covs = one[0].covs.clone();
+                p
+            })
+            .collect();
+        constrain_poses(&t, &bones, &mut poses);
+        for (k, (a, b)) in poses.iter().zip(&alone).enumerate() {
+            assert_eq!(a.means, b.means, "pose {k}");
+            assert_eq!(a.covs, b.covs, "pose {k}");
+        }
+        // The solve moved them, and gave marginals only where asked.
+        assert_ne!(poses[0].means, pose(0).means);
+        assert_ne!(poses[0].covs, pose(0).covs);
+        assert_eq!(poses[1].covs, pose(1).covs);
     }
 }

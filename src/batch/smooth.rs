@@ -150,27 +150,17 @@ impl<const N: usize> Factor<N> {
     #[inline(always)]
     fn of(a: &SMatrix<f64, N, N>) -> Option<Factor<N>> {
         let mut l = a.data.0;
-        let mut inv_diag = [0.0; N];
-        for j in 0..N {
-            let (done, rest) = l.split_at_mut(j);
-            let column = &mut rest[0];
-            for earlier in done.iter() {
-                let ljk = earlier[j];
-                for (v, e) in column[j..].iter_mut().zip(&earlier[j..]) {
-                    *v -= e * ljk;
-                }
-            }
-            let d = column[j];
-            if d.is_nan() || d <= 0.0 {
-                return None;
-            }
-            let r = 1.0 / d.sqrt();
-            inv_diag[j] = r;
-            for v in &mut column[j..] {
-                *v *= r;
-            }
-        }
-        Some(Factor { l, inv_diag })
+        let mut ok = true;
+        let inv_diag = cholesky(
+            &mut l,
+            |v, e, ljk| *v -= e * ljk,
+            |v, r| *v *= r,
+            |d| {
+                ok &= !(d.is_nan() || *d <= 0.0);
+                1.0 / d.sqrt()
+            },
+        );
+        ok.then_some(Factor { l, inv_diag })
     }
 
     /// `A^-1 B` for `B` given by columns, by rows (`x[row][column]`)
@@ -185,30 +175,43 @@ impl<const N: usize> Factor<N> {
                 *v = b.data.0[c][r];
             }
         }
-        for k in 0..N {
-            let d = self.inv_diag[k];
-            x[k].iter_mut().for_each(|v| *v *= d);
-            let (done, rest) = x.split_at_mut(k + 1);
-            let xk = &done[k];
-            for (i, xi) in (k + 1..N).zip(rest.iter_mut()) {
-                let lki = l[k][i];
-                for (v, w) in xi.iter_mut().zip(xk) {
-                    *v -= lki * w;
-                }
+        substitute(x, l, &self.inv_diag, |v, d| *v *= d, |v, l, w| *v -= l * w);
+    }
+}
+
+/// `A^-1 X` in place for `X` by rows (`x[row][column]`), `A = L L^T` with
+/// `L` by columns (`l[column][row]`, the lower triangle) and the
+/// reciprocals of its diagonal: forward substitution with `L`, back
+/// substitution with `L^T`, a whole row at a time. The elements are numbers
+/// or lanes of numbers ([`rts_columns`]); `mul` is `v *= d`, `sub` is
+/// `v -= l w`.
+#[inline(always)]
+fn substitute<T: Copy, const N: usize>(
+    x: &mut [[T; N]; N],
+    l: &[[T; N]; N],
+    inv_diag: &[T; N],
+    mul: impl Fn(&mut T, &T),
+    sub: impl Fn(&mut T, &T, &T),
+) {
+    for k in 0..N {
+        x[k].iter_mut().for_each(|v| mul(v, &inv_diag[k]));
+        let (done, rest) = x.split_at_mut(k + 1);
+        let xk = &done[k];
+        for (i, xi) in (k + 1..N).zip(rest.iter_mut()) {
+            for (v, w) in xi.iter_mut().zip(xk) {
+                sub(v, &l[k][i], w);
             }
         }
-        for i in (0..N).rev() {
-            let (head, later) = x.split_at_mut(i + 1);
-            let xi = &mut head[i];
-            for (k, xk) in (i + 1..N).zip(later.iter()) {
-                let lik = l[i][k];
-                for (v, w) in xi.iter_mut().zip(xk) {
-                    *v -= lik * w;
-                }
+    }
+    for i in (0..N).rev() {
+        let (head, later) = x.split_at_mut(i + 1);
+        let xi = &mut head[i];
+        for (k, xk) in (i + 1..N).zip(later.iter()) {
+            for (v, w) in xi.iter_mut().zip(xk) {
+                sub(v, &l[i][k], w);
             }
-            let d = self.inv_diag[i];
-            xi.iter_mut().for_each(|v| *v *= d);
         }
+        xi.iter_mut().for_each(|v| mul(v, &inv_diag[i]));
     }
 }
 
@@ -452,13 +455,9 @@ fn rts_lanes<const N: usize>(group: &mut [Vec<Gaussian<N>>], model: &Linear<N>) 
     let mut next_cov = zero;
     for l in 0..LANES {
         let g = &group[chain(l)][len - 1];
-        for i in 0..N {
-            next_mean[i][l] = g.mean[i];
-        }
-        for c in 0..N {
-            for r in 0..N {
-                next_cov[c][r][l] = g.cov.data.0[c][r];
-            }
+        to_lane(&g.mean.data.0[0], &mut next_mean, l);
+        for (lanes, column) in next_cov.iter_mut().zip(&g.cov.data.0) {
+            to_lane(column, lanes, l);
         }
     }
     let mut next_filtered = next_cov;
@@ -471,14 +470,10 @@ fn rts_lanes<const N: usize>(group: &mut [Vec<Gaussian<N>>], model: &Linear<N>) 
         for l in 0..LANES {
             let g = &group[chain(l)][k];
             let mean = model.f * g.mean;
-            for i in 0..N {
-                now_mean[i][l] = g.mean[i];
-                pred_mean[i][l] = mean[i];
-            }
-            for c in 0..N {
-                for r in 0..N {
-                    now_cov[c][r][l] = g.cov.data.0[c][r];
-                }
+            to_lane(&g.mean.data.0[0], &mut now_mean, l);
+            to_lane(&mean.data.0[0], &mut pred_mean, l);
+            for (lanes, column) in now_cov.iter_mut().zip(&g.cov.data.0) {
+                to_lane(column, lanes, l);
             }
         }
         // F P, then (F P) F^T symmetrised with Q (Linear::predict_from).
@@ -537,30 +532,7 @@ fn rts_lanes<const N: usize>(group: &mut [Vec<Gaussian<N>>], model: &Linear<N>) 
                 *v = fp[c][r];
             }
         }
-        for k in 0..N {
-            let d = inv_diag[k];
-            gain_t[k].iter_mut().for_each(|v| mul_lanes(v, &d));
-            let (done, rest) = gain_t.split_at_mut(k + 1);
-            let xk = &done[k];
-            for (i, xi) in (k + 1..N).zip(rest.iter_mut()) {
-                let lki = low_pred[k][i];
-                for (v, w) in xi.iter_mut().zip(xk) {
-                    sub_product(v, &lki, w);
-                }
-            }
-        }
-        for i in (0..N).rev() {
-            let (head, later) = gain_t.split_at_mut(i + 1);
-            let xi = &mut head[i];
-            for (k, xk) in (i + 1..N).zip(later.iter()) {
-                let lik = low_pred[i][k];
-                for (v, w) in xi.iter_mut().zip(xk) {
-                    sub_product(v, &lik, w);
-                }
-            }
-            let d = inv_diag[i];
-            xi.iter_mut().for_each(|v| mul_lanes(v, &d));
-        }
+        substitute(&mut gain_t, &low_pred, &inv_diag, mul_lanes, sub_product);
         // The mean: x + C^T^T (x' - x_p), sums from 0 in order of k.
         let mut step = [[0.0; LANES]; N];
         for (k, row) in gain_t.iter().enumerate() {
@@ -626,13 +598,9 @@ fn rts_lanes<const N: usize>(group: &mut [Vec<Gaussian<N>>], model: &Linear<N>) 
                 continue;
             }
             let g = &mut group[l][k];
-            for i in 0..N {
-                g.mean[i] = next_mean[i][l];
-            }
-            for c in 0..N {
-                for r in 0..N {
-                    g.cov.data.0[c][r] = next_cov[c][r][l];
-                }
+            from_lane(&next_mean, &mut g.mean.data.0[0], l);
+            for (lanes, column) in next_cov.iter().zip(&mut g.cov.data.0) {
+                from_lane(lanes, column, l);
             }
         }
     }
@@ -646,27 +614,61 @@ fn rts_lanes<const N: usize>(group: &mut [Vec<Gaussian<N>>], model: &Linear<N>) 
 #[inline(always)]
 fn lane_factor<const N: usize>(l: &mut LaneMatrix<N>) -> ([bool; LANES], [Lanes; N]) {
     let mut ok = [true; LANES];
-    let mut inv_diag = [[0.0; LANES]; N];
+    let inv_diag = cholesky(l, sub_product, mul_lanes, |d| {
+        for (ok, d) in ok.iter_mut().zip(d) {
+            *ok &= !(d.is_nan() || *d <= 0.0);
+        }
+        std::array::from_fn(|lane| 1.0 / d[lane].sqrt())
+    });
+    (ok, inv_diag)
+}
+
+/// The Cholesky factor `L` of the symmetric matrix in `l` (by columns, its
+/// lower triangle) in place, column by column; returns the reciprocals of
+/// its diagonal, `pivot(d)` of each pivot `d` (which also judges it). The
+/// elements are numbers or lanes of numbers; `sub` is `v -= e l`, `mul` is
+/// `v *= r`. A pivot judged bad does not stop the factor: its numbers go
+/// on meaningless.
+#[inline(always)]
+fn cholesky<T: Copy + Default, const N: usize>(
+    l: &mut [[T; N]; N],
+    sub: impl Fn(&mut T, &T, &T),
+    mul: impl Fn(&mut T, &T),
+    mut pivot: impl FnMut(&T) -> T,
+) -> [T; N] {
+    let mut inv_diag = [T::default(); N];
     for j in 0..N {
         let (done, rest) = l.split_at_mut(j);
         let column = &mut rest[0];
         for earlier in done.iter() {
             let ljk = earlier[j];
             for (v, e) in column[j..].iter_mut().zip(&earlier[j..]) {
-                sub_product(v, e, &ljk);
+                sub(v, e, &ljk);
             }
         }
-        let d = column[j];
-        for lane in 0..LANES {
-            ok[lane] &= !(d[lane].is_nan() || d[lane] <= 0.0);
-        }
-        let r: Lanes = std::array::from_fn(|lane| 1.0 / d[lane].sqrt());
+        let r = pivot(&column[j]);
         inv_diag[j] = r;
         for v in &mut column[j..] {
-            mul_lanes(v, &r);
+            mul(v, &r);
         }
     }
-    (ok, inv_diag)
+    inv_diag
+}
+
+/// Lane `l` of `lanes` set to `values`.
+#[inline(always)]
+fn to_lane<const N: usize>(values: &[f64; N], lanes: &mut [Lanes; N], l: usize) {
+    for (x, v) in lanes.iter_mut().zip(values) {
+        x[l] = *v;
+    }
+}
+
+/// `values` set to lane `l` of `lanes`.
+#[inline(always)]
+fn from_lane<const N: usize>(lanes: &[Lanes; N], values: &mut [f64; N], l: usize) {
+    for (v, x) in values.iter_mut().zip(lanes) {
+        *v = x[l];
+    }
 }
 
 #[inline(always)]
@@ -907,16 +909,21 @@ mod tests {
         ]
     }
 
-    #[test]
-    fn the_sparse_products_equal_the_dense_ones() {
+    /// The tracker's motion model at 25 frames/s, with `velocity_decay`.
+    fn motion(velocity_decay: f64) -> crate::tracker::motion::MotionModel {
         let noise = crate::tracker::motion::MotionNoise {
             accel_xy: 2.0,
             accel_z: 0.5,
             shape: 0.2,
             accel_keypoint: 20.0,
-            velocity_decay: 1.0,
+            velocity_decay,
         };
-        let motion = crate::tracker::motion::MotionModel::new(&noise, 0.04);
+        crate::tracker::motion::MotionModel::new(&noise, 0.04)
+    }
+
+    #[test]
+    fn the_sparse_products_equal_the_dense_ones() {
+        let motion = motion(1.0);
         let (f, q) = motion.kin_transition();
         let m = Linear::new(f, q);
         let a = SMatrix::<f64, 9, 9>::from_fn(|i, j| ((i * 5 + j * 7) % 11) as f64 * 0.1 - 0.4);
@@ -1036,5 +1043,64 @@ mod tests {
         // Most uncertain in the middle of the gap.
         assert!(gap[1].cov[(0, 0)] > gap[0].cov[(0, 0)]);
         assert!(gap[1].cov[(0, 0)] > gap[2].cov[(0, 0)]);
+    }
+
+    /// A joint's filtered chain as a keypoint filter would leave it: `len`
+    /// frames of a person's joint measured by cameras whose updates couple
+    /// the axes (dense covariances), one frame in `miss` not measured.
+    fn joint_chain(seed: u64, len: usize, miss: usize, m: &Linear<6>) -> Vec<Gaussian<6>> {
+        let mut rng = crate::numeric::rng::Rng::new(seed);
+        let mut g = Gaussian {
+            mean: nalgebra::SVector::<f64, 6>::zeros(),
+            cov: SMatrix::<f64, 6, 6>::identity() * 0.01,
+        };
+        let mut out = Vec::new();
+        for k in 0..len {
+            g = m.predict(&g);
+            if k % miss != 0 {
+                // A position measurement along a random direction pair.
+                let h = SMatrix::<f64, 2, 6>::from_fn(|r, c| {
+                    if c < 3 {
+                        rng.normal() + if r == c { 1.0 } else { 0.0 }
+                    } else {
+                        0.0
+                    }
+                });
+                let z = nalgebra::SVector::<f64, 2>::new(rng.normal(), rng.normal()) * 0.02;
+                let s = h * g.cov * h.transpose() + SMatrix::<f64, 2, 2>::identity() * 1e-4;
+                let gain = g.cov * h.transpose() * s.try_inverse().unwrap();
+                g.mean += gain * (z - h * g.mean);
+                g.cov = symmetric(g.cov - gain * h * g.cov);
+            }
+            out.push(g.clone());
+        }
+        out
+    }
+
+    #[test]
+    fn chains_smoothed_side_by_side_equal_each_alone_to_the_bit() {
+        let (f, q) = motion(0.9).keypoint_transition();
+        let m = Linear::new(f, q);
+        // Seven chains: a group of four, and three (a group with a lane
+        // repeated); chain 2 has a replaced state (a break).
+        let mut chains: Vec<Vec<Gaussian<6>>> = (0..7)
+            .map(|c| joint_chain(c + 1, 40, 3 + c as usize, &m))
+            .collect();
+        chains[2][20] = Gaussian {
+            mean: nalgebra::SVector::<f64, 6>::repeat(3.0),
+            cov: SMatrix::<f64, 6, 6>::identity(),
+        };
+        let alone: Vec<(Vec<Gaussian<6>>, usize)> = chains.iter().map(|c| rts(c, &m)).collect();
+        let breaks = rts_columns(&mut chains, &m);
+        assert_eq!(breaks, alone.iter().map(|a| a.1).sum::<usize>());
+        assert!(alone[2].1 >= 1);
+        for (together, (each, _)) in chains.iter().zip(&alone) {
+            assert_eq!(together, each);
+        }
+        // Two chains only (below a group's worth): the same, one by one.
+        let mut two = vec![joint_chain(9, 30, 4, &m), joint_chain(10, 30, 5, &m)];
+        let alone: Vec<_> = two.iter().map(|c| rts(c, &m).0).collect();
+        rts_columns(&mut two, &m);
+        assert_eq!(two, alone);
     }
 }
