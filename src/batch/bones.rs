@@ -121,6 +121,19 @@ const CONVERGED: f64 = 1e-3;
 /// (1/m^2): it follows its bones alone.
 const VAGUE_PRECISION: f64 = 1e-6;
 
+/// One pose for [`constrain_poses`]: the smoothed joint positions (moved
+/// in place to the constrained ones), their covariances, and whether the
+/// marginal covariances are asked for.
+#[derive(Debug, Clone)]
+pub struct Pose {
+    /// Joint positions.
+    pub means: Vec<Vector3<f64>>,
+    /// Joint covariances; with `marginals`, replaced by the posterior ones.
+    pub covs: Vec<Matrix3<f64>>,
+    /// Whether to compute the posterior covariances.
+    pub marginals: bool,
+}
+
 /// Constrains one pose: `means` (the smoothed joint positions, moved in
 /// place to the constrained ones) with covariances `covs`, and `bones` as
 /// [`bones`] gives them. Returns each joint's posterior covariance at the
@@ -134,108 +147,382 @@ pub fn constrain(
     covs: &[Matrix3<f64>],
     marginals: bool,
 ) -> Vec<Matrix3<f64>> {
-    let n = means.len();
-    let prior: Vec<Vector3<f64>> = means.to_vec();
-    let precision: Vec<Matrix3<f64>> = covs
-        .iter()
-        .map(|c| {
-            c.try_inverse()
-                .filter(|p| p.iter().all(|v| v.is_finite()))
-                .unwrap_or_else(|| Matrix3::identity() * VAGUE_PRECISION)
+    let mut pose = [Pose {
+        means: means.to_vec(),
+        covs: covs.to_vec(),
+        marginals,
+    }];
+    constrain_poses(tree, bones, &mut pose);
+    let [pose] = pose;
+    means.copy_from_slice(&pose.means);
+    pose.covs
+}
+
+/// Poses solved side by side by [`constrain_poses`]: four `f64` lanes.
+pub const LANES: usize = 4;
+
+/// One number of each pose of a group.
+type Lanes = [f64; LANES];
+
+/// [`constrain`] of several poses of one person (one tree, one set of
+/// bones), in place.
+///
+/// The poses go through the Newton iterations [`LANES`] at a time, each
+/// number of the solve held for every pose of the group side by side, so
+/// that each operation is one vector operation over the group; on a CPU
+/// with AVX2 four lanes wide ([`crate::numeric::simd`]). A pose whose
+/// iterations end (converged, or its system singular) keeps its point
+/// while the others go on: every pose's arithmetic is that of its own
+/// solve.
+pub fn constrain_poses(tree: &Tree, bones: &[Bone], poses: &mut [Pose]) {
+    if bones.iter().all(Option::is_none) {
+        return;
+    }
+    for group in poses.chunks_mut(LANES) {
+        #[cfg(target_arch = "x86_64")]
+        if crate::numeric::simd::has_avx2() {
+            // SAFETY: the CPU has AVX2, checked just above.
+            unsafe { solve_avx2(tree, bones, group) };
+            continue;
+        }
+        solve(tree, bones, group);
+    }
+}
+
+/// [`solve`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn solve_avx2(tree: &Tree, bones: &[Bone], group: &mut [Pose]) {
+    solve(tree, bones, group)
+}
+
+/// The Newton iterations of at most [`LANES`] poses (a missing lane
+/// repeats the first pose and is not written).
+#[inline(always)]
+fn solve(tree: &Tree, bones: &[Bone], group: &mut [Pose]) {
+    let lanes = group.len().min(LANES);
+    let n = group[0].means.len();
+    let pose = |l: usize| &group[if l < lanes { l } else { 0 }];
+    let lanes_of = |f: &dyn Fn(&Pose) -> f64| -> Lanes { std::array::from_fn(|l| f(pose(l))) };
+    let prior: Vec<[Lanes; 3]> = (0..n)
+        .map(|j| std::array::from_fn(|a| lanes_of(&|q| q.means[j][a])))
+        .collect();
+    let precision: Vec<[Lanes; 6]> = (0..n)
+        .map(|j| {
+            let each: [Sym; LANES] = std::array::from_fn(|l| {
+                pose(l).covs[j]
+                    .try_inverse()
+                    .filter(|p| p.iter().all(|v| v.is_finite()))
+                    .map_or(
+                        [
+                            VAGUE_PRECISION,
+                            0.0,
+                            0.0,
+                            VAGUE_PRECISION,
+                            0.0,
+                            VAGUE_PRECISION,
+                        ],
+                        |p| sym_of(&p),
+                    )
+            });
+            std::array::from_fn(|k| std::array::from_fn(|l| each[l][k]))
         })
         .collect();
-    let mut marginal = covs.to_vec();
-    if bones.iter().all(Option::is_none) {
-        return marginal;
-    }
-    let mut h = vec![Matrix3::zeros(); n];
-    let mut g = vec![Vector3::zeros(); n];
-    // Per joint: the coupling block with its parent.
-    let mut couple = vec![Matrix3::zeros(); n];
-    let mut inv = vec![Matrix3::zeros(); n];
+    let marginals: [bool; LANES] = std::array::from_fn(|l| pose(l).marginals);
+    let mut x = prior.clone();
+    // The Newton system, solved on the tree. Every block is a symmetric
+    // 3x3 (six numbers); a bone's Hessian block is `alpha u u^T + beta I`
+    // (the coupling with its parent is minus that), kept as (alpha, beta,
+    // u) so that folding a joint into its parent and the step back take a
+    // few vector products instead of 3x3 matrix products. A bone too short
+    // to have a direction in a pose adds nothing there (`has` false).
+    let zero3 = [[0.0; LANES]; 3];
+    let mut h = vec![[[0.0; LANES]; 6]; n];
+    let mut g = vec![zero3; n];
+    let mut coupling: Vec<Coupling> = vec![Coupling::default(); n];
+    let mut inv = vec![[[0.0; LANES]; 6]; n];
+    let mut step = vec![zero3; n];
+    // Per lane: still iterating, and the marginals computed at its end.
+    let mut active = [true; LANES];
+    let mut marginal: Vec<Option<Vec<Matrix3<f64>>>> = vec![None; LANES];
     // The last pass only computes the marginals at the final point: its
     // step is below the tolerance, or the iterations are spent.
     for pass in 0..=ITERATIONS {
+        if !active.iter().any(|&a| a) {
+            break;
+        }
         for j in 0..n {
             h[j] = precision[j];
-            g[j] = precision[j] * (means[j] - prior[j]);
-            couple[j] = Matrix3::zeros();
+            let d = sub3(&x[j], &prior[j]);
+            g[j] = sym_mul(&precision[j], &d);
+            coupling[j] = Coupling::default();
         }
         for j in 0..n {
             let (Some(p), Some((length, var))) = (tree.parent[j], bones[j]) else {
                 continue;
             };
-            let d = means[j] - means[p];
-            let norm = d.norm();
-            if norm < 1e-9 {
+            let d = sub3(&x[j], &x[p]);
+            let norm = dot3(&d, &d).map(f64::sqrt);
+            // Branch-free over the lanes: a lane whose bone has no
+            // direction gets zeros, which add nothing.
+            let has: [bool; LANES] = std::array::from_fn(|l| norm[l] >= 1e-9 || norm[l].is_nan());
+            let keep =
+                |v: Lanes| -> Lanes { std::array::from_fn(|l| if has[l] { v[l] } else { 0.0 }) };
+            let u: [Lanes; 3] =
+                std::array::from_fn(|a| keep(std::array::from_fn(|l| d[a][l] / norm[l])));
+            let residual: Lanes = std::array::from_fn(|l| norm[l] - length);
+            // The Hessian of (|d| - L)^2 / 2 var: u u^T / var, plus the
+            // curvature of |d| across the bone, (I - u u^T) (|d| - L) /
+            // (|d| var), where it pulls (a stretched bone; a compressed
+            // one's would make the system indefinite).
+            let across: Lanes = std::array::from_fn(|l| residual[l].max(0.0) / norm[l]);
+            let alpha = keep(std::array::from_fn(|l| (1.0 - across[l]) / var));
+            let beta = keep(std::array::from_fn(|l| across[l] / var));
+            let r = keep(std::array::from_fn(|l| residual[l] / var));
+            let block = rank_one_lanes(&alpha, &u, &beta);
+            for k in 0..6 {
+                for l in 0..LANES {
+                    h[j][k][l] += block[k][l];
+                    h[p][k][l] += block[k][l];
+                }
+            }
+            for a in 0..3 {
+                for l in 0..LANES {
+                    g[j][a][l] += u[a][l] * r[l];
+                    g[p][a][l] -= u[a][l] * r[l];
+                }
+            }
+            coupling[j] = Coupling {
+                alpha,
+                beta,
+                u,
+                has,
+            };
+        }
+        // Leaves to roots: fold each joint into its parent (the Schur
+        // complement with the coupling -B: H_p - B H^-1 B, g_p + B H^-1 g;
+        // zero where a lane has no bone, its inverse being finite).
+        for &j in tree.order.iter().rev() {
+            let (i, ok) = sym_inverse(&h[j]);
+            for l in 0..LANES {
+                if !ok[l] && active[l] {
+                    // As alone: the pose keeps its point and its covariances.
+                    active[l] = false;
+                }
+            }
+            inv[j] = i;
+            let Some(p) = tree.parent[j] else { continue };
+            let c = &coupling[j];
+            let (u, alpha, beta) = (&c.u, &c.alpha, &c.beta);
+            let w = sym_mul(&i, u);
+            let ig = sym_mul(&i, &g[j]);
+            let uw = dot3(u, &w);
+            let uig = dot3(u, &ig);
+            let a2: Lanes = std::array::from_fn(|l| alpha[l] * alpha[l] * uw[l]);
+            let ab: Lanes = std::array::from_fn(|l| alpha[l] * beta[l]);
+            let b2: Lanes = std::array::from_fn(|l| beta[l] * beta[l]);
+            let mut k = 0;
+            for r in 0..3 {
+                for col in r..3 {
+                    for l in 0..LANES {
+                        h[p][k][l] -= a2[l] * u[r][l] * u[col][l]
+                            + ab[l] * (u[r][l] * w[col][l] + w[r][l] * u[col][l])
+                            + b2[l] * i[k][l];
+                    }
+                    k += 1;
+                }
+            }
+            let aug: Lanes = std::array::from_fn(|l| alpha[l] * uig[l]);
+            for r in 0..3 {
+                for l in 0..LANES {
+                    g[p][r][l] += aug[l] * u[r][l] + beta[l] * ig[r][l];
+                }
+            }
+        }
+        // Roots to leaves: the step, H^-1 (B s_parent - g).
+        let mut moved = [0.0f64; LANES];
+        for &j in &tree.order {
+            let mut pull = g[j].map(|v| v.map(|x| -x));
+            if let Some(p) = tree.parent[j] {
+                let c = &coupling[j];
+                let sp = step[p];
+                let us = dot3(&c.u, &sp);
+                for r in 0..3 {
+                    for l in 0..LANES {
+                        let v = c.alpha[l] * us[l] * c.u[r][l] + c.beta[l] * sp[r][l] - g[j][r][l];
+                        pull[r][l] = if c.has[l] { v } else { pull[r][l] };
+                    }
+                }
+            }
+            let s = sym_mul(&inv[j], &pull);
+            let size = dot3(&s, &s);
+            for l in 0..LANES {
+                moved[l] = moved[l].max(size[l].sqrt());
+            }
+            step[j] = s;
+        }
+        for l in 0..LANES {
+            if !active[l] {
                 continue;
             }
-            let u = d / norm;
-            let residual = norm - length;
-            // The Hessian of (|d| - L)^2 / 2 var: u u^T / var, plus the
-            // curvature of |d| across the bone where it pulls (a stretched
-            // bone; a compressed one's would make the system indefinite).
-            let across = Matrix3::identity() - u * u.transpose();
-            let block = (u * u.transpose() + across * (residual.max(0.0) / norm)) / var;
-            let r = residual / var;
-            h[j] += block;
-            h[p] += block;
-            couple[j] = -block;
-            g[j] += u * r;
-            g[p] -= u * r;
-        }
-        // Leaves to roots: fold each joint into its parent.
-        for &j in tree.order.iter().rev() {
-            let Some(i) = h[j].try_inverse() else {
-                return marginal;
-            };
-            inv[j] = i;
-            if let Some(p) = tree.parent[j] {
-                let b = couple[j];
-                h[p] -= b * i * b;
-                let folded = b * (i * g[j]);
-                g[p] -= folded;
+            let last = moved[l] < CONVERGED || pass == ITERATIONS;
+            if last {
+                if marginals[l] {
+                    marginal[l] = Some(marginals_of(tree, &inv, &coupling, &pose(l).covs, l));
+                }
+                active[l] = false;
+                continue;
             }
-        }
-        // Roots to leaves: the step.
-        let mut step = vec![Vector3::zeros(); n];
-        let mut moved = 0.0f64;
-        for &j in &tree.order {
-            let s = match tree.parent[j] {
-                None => -(inv[j] * g[j]),
-                Some(p) => -(inv[j] * g[j]) - inv[j] * couple[j] * step[p],
-            };
-            step[j] = s;
-            moved = moved.max(s.norm());
-        }
-        let last = moved < CONVERGED || pass == ITERATIONS;
-        if last && marginals {
-            // Each joint's marginal covariance, at this (the final) point
-            // only: a pass that moves on would discard them.
-            for &j in &tree.order {
-                let m = match tree.parent[j] {
-                    None => inv[j],
-                    Some(p) => {
-                        let k = inv[j] * couple[j];
-                        inv[j] + k * marginal[p] * k.transpose()
-                    }
-                };
-                marginal[j] = (m + m.transpose()) * 0.5;
+            for (x, s) in x.iter_mut().zip(&step) {
+                for a in 0..3 {
+                    x[a][l] += s[a][l];
+                }
             }
-        }
-        if last {
-            break;
-        }
-        for j in 0..n {
-            means[j] += step[j];
-        }
-        if !marginals && moved < 10.0 * CONVERGED {
-            // The next step would be below the tolerance: this point is
-            // the answer, and its marginals are not asked for.
-            break;
+            if !marginals[l] && moved[l] < 10.0 * CONVERGED {
+                // The next step would be below the tolerance: this point
+                // is the answer, and its marginals are not asked for.
+                active[l] = false;
+            }
         }
     }
+    for (l, q) in group.iter_mut().enumerate().take(lanes) {
+        for (m, x) in q.means.iter_mut().zip(&x) {
+            *m = Vector3::new(x[0][l], x[1][l], x[2][l]);
+        }
+        if let Some(m) = marginal[l].take() {
+            q.covs = m;
+        }
+    }
+}
+
+/// A bone's Hessian block `alpha u u^T + beta I` in each lane, where `has`.
+#[derive(Debug, Clone, Copy, Default)]
+struct Coupling {
+    alpha: Lanes,
+    beta: Lanes,
+    u: [Lanes; 3],
+    has: [bool; LANES],
+}
+
+/// Each joint's marginal covariance of lane `l` at the final point of its
+/// solve, from its inverses and couplings (`covs`: where the solve has
+/// none, the prior's).
+fn marginals_of(
+    tree: &Tree,
+    inv: &[[Lanes; 6]],
+    coupling: &[Coupling],
+    covs: &[Matrix3<f64>],
+    l: usize,
+) -> Vec<Matrix3<f64>> {
+    let mut marginal = covs.to_vec();
+    for &j in &tree.order {
+        let i = matrix_of(&inv[j].map(|v| v[l]));
+        let c = &coupling[j];
+        let m = match tree.parent[j] {
+            Some(p) if c.has[l] => {
+                let u = c.u.map(|v| v[l]);
+                let k = i * matrix_of(&rank_one(c.alpha[l], &u, c.beta[l]));
+                i + k * marginal[p] * k.transpose()
+            }
+            _ => i,
+        };
+        marginal[j] = (m + m.transpose()) * 0.5;
+    }
     marginal
+}
+
+/// `alpha u u^T + beta I` in every lane.
+#[inline(always)]
+fn rank_one_lanes(alpha: &Lanes, u: &[Lanes; 3], beta: &Lanes) -> [Lanes; 6] {
+    let e = |r: usize, c: usize, diagonal: bool| -> Lanes {
+        std::array::from_fn(|l| {
+            let v = alpha[l] * u[r][l] * u[c][l];
+            if diagonal {
+                v + beta[l]
+            } else {
+                v
+            }
+        })
+    };
+    [
+        e(0, 0, true),
+        e(0, 1, false),
+        e(0, 2, false),
+        e(1, 1, true),
+        e(1, 2, false),
+        e(2, 2, true),
+    ]
+}
+
+#[inline(always)]
+fn sub3(a: &[Lanes; 3], b: &[Lanes; 3]) -> [Lanes; 3] {
+    std::array::from_fn(|k| std::array::from_fn(|l| a[k][l] - b[k][l]))
+}
+
+#[inline(always)]
+fn dot3(a: &[Lanes; 3], b: &[Lanes; 3]) -> Lanes {
+    std::array::from_fn(|l| a[0][l] * b[0][l] + a[1][l] * b[1][l] + a[2][l] * b[2][l])
+}
+
+/// `A v` in every lane.
+#[inline(always)]
+fn sym_mul(a: &[Lanes; 6], v: &[Lanes; 3]) -> [Lanes; 3] {
+    let row = |x: usize, y: usize, z: usize| -> Lanes {
+        std::array::from_fn(|l| a[x][l] * v[0][l] + a[y][l] * v[1][l] + a[z][l] * v[2][l])
+    };
+    [row(0, 1, 2), row(1, 3, 4), row(2, 4, 5)]
+}
+
+/// The inverse by cofactors in every lane, and per lane whether the
+/// determinant is not zero.
+#[inline(always)]
+fn sym_inverse(a: &[Lanes; 6]) -> ([Lanes; 6], [bool; LANES]) {
+    let minor = |p: usize, q: usize, r: usize, t: usize| -> Lanes {
+        std::array::from_fn(|l| a[p][l] * a[q][l] - a[r][l] * a[t][l])
+    };
+    let (c00, c01, c02) = (minor(3, 5, 4, 4), minor(2, 4, 1, 5), minor(1, 4, 2, 3));
+    let det: Lanes =
+        std::array::from_fn(|l| a[0][l] * c00[l] + a[1][l] * c01[l] + a[2][l] * c02[l]);
+    let r: Lanes = det.map(|d| 1.0 / d);
+    let times = |c: Lanes| -> Lanes { std::array::from_fn(|l| c[l] * r[l]) };
+    let out = [
+        times(c00),
+        times(c01),
+        times(c02),
+        times(minor(0, 5, 2, 2)),
+        times(minor(1, 2, 0, 4)),
+        times(minor(0, 3, 1, 1)),
+    ];
+    (out, det.map(|d| d != 0.0))
+}
+
+/// A 3-vector.
+type V3 = [f64; 3];
+
+/// A symmetric 3x3 matrix by its upper triangle: `[a00, a01, a02, a11,
+/// a12, a22]`.
+type Sym = [f64; 6];
+
+/// `alpha u u^T + beta I`.
+fn rank_one(alpha: f64, u: &V3, beta: f64) -> Sym {
+    [
+        alpha * u[0] * u[0] + beta,
+        alpha * u[0] * u[1],
+        alpha * u[0] * u[2],
+        alpha * u[1] * u[1] + beta,
+        alpha * u[1] * u[2],
+        alpha * u[2] * u[2] + beta,
+    ]
+}
+
+/// The symmetric part of `m` (its mean with its transpose).
+fn sym_of(m: &Matrix3<f64>) -> Sym {
+    let s = |r: usize, c: usize| 0.5 * (m[(r, c)] + m[(c, r)]);
+    [s(0, 0), s(0, 1), s(0, 2), s(1, 1), s(1, 2), s(2, 2)]
+}
+
+fn matrix_of(a: &Sym) -> Matrix3<f64> {
+    Matrix3::new(a[0], a[1], a[2], a[1], a[3], a[4], a[2], a[4], a[5])
 }
 
 /// The largest standard deviation of a 3x3 covariance (m): the square root
@@ -393,5 +680,62 @@ mod tests {
         }
         // The bones hold their lengths to within their spreads.
         assert!(((m[1] - m[0]).norm() - 0.3).abs() < 0.03);
+    }
+
+    /// Poses solved side by side equal each solved alone, to the bit:
+    /// five poses (a group of four and one), one with a bone too short to
+    /// have a direction, marginals asked for some.
+    #[test]
+    fn poses_side_by_side_equal_each_alone_to_the_bit() {
+        let t = Tree::new(4, &[(0, 1), (1, 2), (1, 3)]);
+        let bones = vec![
+            None,
+            Some((0.3, 0.001)),
+            Some((0.25, 0.002)),
+            Some((0.2, 0.004)),
+        ];
+        let pose = |k: usize| {
+            let s = k as f64 * 0.01;
+            let mut means = vec![
+                Vector3::new(0.0, 0.0, 1.5),
+                Vector3::new(0.05 + s, 0.34, 1.45),
+                Vector3::new(0.1, 0.55 - s, 1.2),
+                Vector3::new(-0.1, 0.3, 1.3 + s),
+            ];
+            if k == 3 {
+                means[3] = means[1];
+            }
+            let covs = vec![
+                Matrix3::new(0.01, 0.002, 0.0, 0.002, 0.02, 0.0, 0.0, 0.0, 0.01),
+                Matrix3::identity() * (0.004 + 0.001 * s),
+                Matrix3::new(0.05, 0.0, 0.01, 0.0, 0.03, 0.0, 0.01, 0.0, 0.02),
+                Matrix3::identity() * 0.5,
+            ];
+            Pose {
+                means,
+                covs,
+                marginals: k.is_multiple_of(2),
+            }
+        };
+        let mut poses: Vec<Pose> = (0..5).map(pose).collect();
+        let alone: Vec<Pose> = (0..5)
+            .map(|k| {
+                let mut p = pose(k);
+                let mut one = [p.clone()];
+                solve(&t, &bones, &mut one);
+                p.means = one[0].means.clone();
+                p.covs = one[0].covs.clone();
+                p
+            })
+            .collect();
+        constrain_poses(&t, &bones, &mut poses);
+        for (k, (a, b)) in poses.iter().zip(&alone).enumerate() {
+            assert_eq!(a.means, b.means, "pose {k}");
+            assert_eq!(a.covs, b.covs, "pose {k}");
+        }
+        // The solve moved them, and gave marginals only where asked.
+        assert_ne!(poses[0].means, pose(0).means);
+        assert_ne!(poses[0].covs, pose(0).covs);
+        assert_eq!(poses[1].covs, pose(1).covs);
     }
 }
