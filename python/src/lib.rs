@@ -603,6 +603,12 @@ struct PyTracker {
 impl PyTracker {
     fn of_config(py: Python<'_>, cfg: &Config) -> PyResult<PyTracker> {
         let online = Online::from_config(cfg, Path::new(STEP)).map_err(py_error)?;
+        // This thread's step pool starts now, not in the first step, as a
+        // run starts its pool before its first frame: a fresh interpreter's
+        // first step took 0.9-13 ms with the pool's start in it, 0.3-4.8 ms
+        // without (CMC2, Shelf; loaded 2-core machine). A tracker stepped
+        // from another thread leaves this pool idle.
+        STEP_POOL.with(|_| ());
         let frames = MemoryFrames::new(online.tracker().cameras(), Path::new(STEP));
         let index = PyDict::new(py);
         for (c, name) in frames.names().iter().enumerate() {
@@ -956,6 +962,15 @@ impl PyTracker {
                 row[3..].copy_from_slice(&t.centre_std);
             }
         })
+    }
+
+    /// Seconds spent in the tracker's step so far, timed as `track run`
+    /// times the summary's `tracker_seconds` (the step alone, without the
+    /// arrays' conversion and checks or the frame's preparation): steps
+    /// over this are the tracker's `fps_tracker`.
+    #[getter]
+    fn tracker_seconds(&self) -> f64 {
+        self.online.tracker_seconds()
     }
 
     /// The run's counters so far (the summary's `stats`).

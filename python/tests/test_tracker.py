@@ -3,6 +3,8 @@ tracks of a run on the same detections."""
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 
@@ -38,7 +40,11 @@ def test_stepping_cmc1_from_det_files_gives_the_runs_tracks():
     tracker = track.Tracker.from_config(CMC1)
     assert tracker.camera_names == ["Cam_1", "Cam_2", "Cam_3", "Cam_4"]
     assert tracker.keypoint_count == 0
-    rows, poses = step_all(tracker, cmc1_frames(tracker.camera_names))
+    assert tracker.tracker_seconds == 0
+    frames = cmc1_frames(tracker.camera_names)
+    t0 = time.perf_counter()
+    rows, poses = step_all(tracker, frames)
+    loop_seconds = time.perf_counter() - t0
     # The stepped tracker is online: the run without its batch pass (whose
     # boxes have square footprints by default).
     res = track.run(CMC1, set={"output.batch": False}, outputs=False)
@@ -51,6 +57,8 @@ def test_stepping_cmc1_from_det_files_gives_the_runs_tracks():
     assert all(p.shape == (len(p), 0, 4) for p in poses)
     assert tracker.stats["frames"] == res.summary["stats"]["frames"]
     assert [c["name"] for c in tracker.health] == tracker.camera_names
+    # Timed as the run times it; the step alone, inside the loop's time.
+    assert 0 < tracker.tracker_seconds < loop_seconds
 
 
 def test_a_tracker_from_cameras_and_params_is_the_configs():

@@ -69,6 +69,10 @@ class Tracker:
     def motion(self) -> npt.NDArray[np.float64]:
         """(M, 6) `vx, vy, vz, std_x, std_y, std_z` of the last step's estimates."""
     @property
+    def tracker_seconds(self) -> float:
+        """Seconds in the tracker's step so far, as `track run` times its
+        `tracker_seconds` (the step alone, not the arrays' conversion)."""
+    @property
     def stats(self) -> Dict[str, Any]: ...
     @property
     def health(self) -> list[Dict[str, Any]]: ...

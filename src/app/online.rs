@@ -10,9 +10,11 @@
 //! batch run on the same frames.
 
 use std::path::{Path, PathBuf};
+use std::time::Duration;
 
 use crate::app::advice::Advice;
 use crate::app::config::Config;
+use crate::app::pipeline;
 use crate::app::source::{self, Clock};
 use crate::error::{Error, Result};
 use crate::model::frame::{Frame, TrackEstimate};
@@ -48,6 +50,8 @@ pub struct Online {
     source: PathBuf,
     /// The number of the last frame stepped.
     last: Option<i64>,
+    /// Time spent in [`Tracker::step`] so far.
+    busy: Duration,
 }
 
 impl Online {
@@ -64,6 +68,7 @@ impl Online {
             tracker: cfg.tracker(cameras),
             source: input.to_path_buf(),
             last: None,
+            busy: Duration::ZERO,
         })
     }
 
@@ -83,6 +88,14 @@ impl Online {
     /// The tracker (its cameras, tracks, statistics and camera health).
     pub fn tracker(&self) -> &Tracker {
         &self.tracker
+    }
+
+    /// Seconds spent in the tracker's step so far, timed as a batch run
+    /// times its `tracker_seconds` (the step alone, not the frame's
+    /// preparation): `frames / tracker_seconds` is the `fps_tracker` of
+    /// `track run --json`.
+    pub fn tracker_seconds(&self) -> f64 {
+        self.busy.as_secs_f64()
     }
 
     /// Prepares `frame` and steps the tracker through it; returns the
@@ -114,14 +127,15 @@ impl Online {
             &self.source,
         )?;
         self.last = Some(frame.number);
-        Ok(self.tracker.step(&frame))
+        let (estimates, busy) = pipeline::timed_step(&mut self.tracker, &frame);
+        self.busy += busy;
+        Ok(estimates)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::app::pipeline;
 
     #[test]
     fn stepping_gives_the_batch_runs_estimates_and_refuses_going_back() {
@@ -146,8 +160,12 @@ mod tests {
         }
         assert!(batch.len() > 100, "{}", batch.len());
         assert_eq!(stepped, batch);
+        let busy = online.tracker_seconds();
+        assert!(busy > 0.0, "{busy}");
         let e = online.step(frames[3].clone()).unwrap_err();
         assert!(e.to_string().contains("frame numbers must increase"), "{e}");
         assert_eq!(e.exit_code(), 2);
+        // A refused frame is not stepped: no time is added.
+        assert_eq!(online.tracker_seconds(), busy);
     }
 }

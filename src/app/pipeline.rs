@@ -562,9 +562,7 @@ fn step_one(
         clocks,
         health.input,
     )?;
-    let t0 = Instant::now();
-    let estimates = tracker.step(&frame);
-    let busy = t0.elapsed();
+    let (estimates, busy) = timed_step(tracker, &frame);
     health.frame(frame.number, tracker)?;
     if let Some(b) = batch {
         b.record(&frame, tracker, estimates);
@@ -572,6 +570,18 @@ fn step_one(
         sink.write(number, &estimates)?;
     }
     Ok(busy)
+}
+
+/// The tracker's step through `frame`, and its time: what `tracker_seconds`
+/// counts (the step alone, without reading, preparing or writing), in a
+/// batch run and in [`crate::app::online::Online`].
+pub(crate) fn timed_step(
+    tracker: &mut crate::tracker::Tracker,
+    frame: &Frame,
+) -> (Vec<TrackEstimate>, Duration) {
+    let t0 = Instant::now();
+    let estimates = tracker.step(frame);
+    (estimates, t0.elapsed())
 }
 
 /// Most frames `convert` writes for one gap of MOTChallenge input (a native
