@@ -1,5 +1,5 @@
 //! Detection readers: every format becomes one stream of
-//! [`Frame`](crate::model::frame::Frame)s with one
+//! [`Frame`]s with one
 //! view per camera in calibration order ([`open_detections`]).
 //!
 //! - [`motchallenge`]: MOTChallenge `det.txt` boxes, one file per camera.
