@@ -408,9 +408,11 @@ impl Tracker {
     /// From now on, keep the tracks' states of the frames a lag holds back,
     /// so that [`Tracker::output_states`] and
     /// [`Tracker::flush_with_states`] can give them (a batch pass records
-    /// them). Costs a copy of every track per frame and hypothesis entry.
+    /// them). Costs a copy of every track per frame and hypothesis entry;
+    /// without a lag nothing is held back, the output frame's tracks are
+    /// the pool's, and nothing is copied.
     pub fn keep_lagged_states(&mut self) {
-        self.keep_states = true;
+        self.keep_states = self.output_lag() > 0;
     }
 
     /// The tracks as they were after the frame [`Tracker::output_frame`]
